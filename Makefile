@@ -1,0 +1,44 @@
+# inferact — every entry point sets up .venv itself on first use.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+PRESET ?= smoke
+MOTIONS ?=
+RUN    ?=
+export MUJOCO_GL ?= egl
+export MESA_SHADER_CACHE_DISABLE ?= true
+export JAX_COMPILATION_CACHE_DIR ?= $(CURDIR)/.cache/jax
+export PYTHONUNBUFFERED := 1
+
+.PHONY: setup demo test bench view clean help
+
+help:
+	@echo "make demo   - set up .venv if missing, then write a kinematic preview (video + Rerun recording) of a built-in motion"
+	@echo "make test   - set up, then run the test suite"
+	@echo "make bench  - physics and PPO throughput benchmark (writes results/bench/)"
+	@echo "make view RUN=runs/...  - open a run's Rerun recording"
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+setup: $(STAMP)
+
+demo: setup
+	$(BIN)/inferact demo
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+bench: setup
+	$(BIN)/inferact bench
+
+view: setup
+	@test -n "$(RUN)" || (echo "usage: make view RUN=runs/<suite>/<method>/<motion>/s<seed>" && exit 2)
+	$(BIN)/rerun $(RUN)/recording.rrd
+
+clean:
+	rm -rf runs .cache

@@ -1,0 +1,3 @@
+from inferact.cli import main
+
+raise SystemExit(main())

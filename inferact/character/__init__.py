@@ -1,0 +1,1 @@
+"""The 28-DoF humanoid: body table, generated MJCF, forward kinematics."""
