@@ -1,0 +1,1 @@
+"""inferact.harness"""

@@ -1,0 +1,1 @@
+"""Motions: loaders, the motion library, procedural motions, kinematic contact estimates."""
