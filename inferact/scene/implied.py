@@ -1,0 +1,126 @@
+"""The layout a motion implies: where its support must be, and the catalogue object that fits.
+
+Used to give the tracker a correctly placed object for a real clip (issue 3's learning
+targets) without hand-tuning per clip: the support top is the contact frames' pelvis
+sphere bottom, the seat sits under the pelvis with its back behind it, a bed lies along
+the body. Everything is derived from the motion's own frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from inferact.character import skeleton as sk
+from inferact.errors import InferactError
+from inferact.motion.motion import Motion
+from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
+
+
+@dataclass(frozen=True)
+class ImpliedSupport:
+    """The support a motion needs during its contact frames."""
+
+    kind: str
+    """"sit" or "lie"."""
+    support_height: float
+    """Height of the support top (metres): the pelvis sphere's lowest point while supported."""
+    x: float
+    y: float
+    """Pelvis position over the support (sit) or the body's midpoint (lie), metres."""
+    heading: float
+    """Sit: the direction the person faces; lie: the direction from pelvis to head (radians)."""
+
+
+def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q.T
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def _circular_mean(angles: np.ndarray) -> float:
+    return float(np.arctan2(np.sin(angles).mean(), np.cos(angles).mean()))
+
+
+def implied_support(motion: Motion, frames: np.ndarray, kind: str) -> ImpliedSupport:
+    """Support geometry implied by the frames ``frames`` (bool mask) of a sit or lie motion."""
+    frames = np.asarray(frames, bool)
+    if not frames.any():
+        raise InferactError(f"motion {motion.name!r} has no contact frames; cannot infer where its {kind} support is")
+    rot = _quat_to_mat(motion.qpos[frames, 3:7])
+    pelvis = motion.body_pos[frames, 0]
+    sphere_centre = pelvis + rot @ np.array([0.0, 0.0, sk.PELVIS_GEOM_OFFSET_Z])
+    height = float(np.median(sphere_centre[:, 2] - sk.PELVIS_RADIUS))
+    if kind == "sit":
+        forward = rot[:, :, 0]  # the humanoid faces its local +x
+        heading = _circular_mean(np.arctan2(forward[:, 1], forward[:, 0]))
+        x, y = np.median(sphere_centre[:, :2], axis=0)
+    elif kind == "lie":
+        head = motion.body_pos[frames, sk.BODY_NAMES.index("head")]
+        feet = motion.body_pos[frames][:, [sk.BODY_NAMES.index("right_foot"), sk.BODY_NAMES.index("left_foot")]].mean(1)
+        axis = head[:, :2] - pelvis[:, :2]
+        heading = _circular_mean(np.arctan2(axis[:, 1], axis[:, 0]))
+        x, y = np.median((head[:, :2] + feet[:, :2]) / 2, axis=0)
+    else:
+        raise InferactError(f"unknown support kind {kind!r}; use sit or lie")
+    return ImpliedSupport(kind, height, float(x), float(y), heading)
+
+
+def support_box(spec: ObjectSpec) -> Box:
+    """The proxy box whose top is the object's support surface (the largest such box)."""
+    tops = [b for b in spec.boxes if abs(b.center[2] + b.half_size[2] - spec.support_height) < 5e-3]
+    if not tops:
+        raise InferactError(f"object {spec.name!r} has no box whose top is at its support height {spec.support_height:.3f} m")
+    return max(tops, key=lambda b: b.half_size[0] * b.half_size[1])
+
+
+def _rotate(v: np.ndarray, yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def place_for_support(spec: ObjectSpec, support: ImpliedSupport, back_margin: float = 0.14) -> Placement:
+    """Placement of ``spec`` so its support surface carries the motion.
+
+    Sit: the object's front faces the person's heading (object +y = heading), and the
+    pelvis sits ``back_margin`` in front of the seat's back edge (clear of a backrest), or
+    at the seat centre when the seat is shallow. Lie: the object's long axis (x) runs along
+    the body and the support centre is under the body's midpoint.
+    """
+    seat = support_box(spec)
+    centre = np.array(seat.center[:2])
+    if support.kind == "sit":
+        yaw = support.heading - np.pi / 2
+        depth = seat.half_size[1]
+        offset = max(0.0, depth - back_margin)  # pelvis this far behind the seat centre
+        target_in_obj = centre + np.array([0.0, -offset])
+    else:
+        long_axis_x = seat.half_size[0] >= seat.half_size[1]
+        yaw = support.heading if long_axis_x else support.heading - np.pi / 2
+        target_in_obj = centre
+    origin = np.array([support.x, support.y]) - _rotate(target_in_obj, yaw)
+    yaw = float((yaw + np.pi) % (2 * np.pi) - np.pi)
+    return Placement(float(origin[0]), float(origin[1]), yaw)
+
+
+def best_object_for(support: ImpliedSupport, objects: tuple[ObjectSpec, ...], categories: tuple[str, ...]) -> ObjectSpec:
+    """The object of one of ``categories`` whose support height is closest to the motion's."""
+    pool = [o for o in objects if o.category in categories]
+    if not pool:
+        raise InferactError(f"no object of category {', '.join(categories)} in the object set")
+    return min(pool, key=lambda o: abs(o.support_height - support.support_height))
+
+
+def implied_layout(motion: Motion, frames: np.ndarray, kind: str, objects: tuple[ObjectSpec, ...]) -> tuple[Layout, ImpliedSupport]:
+    """One-slot layout with the best-fitting chair (sit) or bed (lie), placed where the motion implies."""
+    support = implied_support(motion, frames, kind)
+    categories = ("chair",) if kind == "sit" else ("bed",)
+    spec = best_object_for(support, objects, categories)
+    return Layout((Slot(spec.name, place_for_support(spec, support)),)), support
