@@ -1,0 +1,95 @@
+"""H.264 mp4 writing and probing through imageio-ffmpeg's bundled ffmpeg.
+
+OpenCV's headless wheel has no H.264 encoder, and Rerun's ``AssetVideo`` and
+browsers need H.264 in yuv420p, so every video the project writes goes
+through here.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+from typing import Iterable
+
+import imageio_ffmpeg
+import numpy as np
+
+from inferact.errors import InferactError
+
+MACRO_BLOCK = 16  # H.264 macro-block size: frame sides are padded to a multiple of it
+
+
+def pad_to_macro_block(frame: np.ndarray) -> np.ndarray:
+    """Pad an (H, W, 3) frame with black at the bottom/right so both sides are multiples of 16."""
+    h, w = frame.shape[:2]
+    ph, pw = (-h) % MACRO_BLOCK, (-w) % MACRO_BLOCK
+    if ph == 0 and pw == 0:
+        return frame
+    return np.pad(frame, ((0, ph), (0, pw), (0, 0)))
+
+
+def write_h264(path: str | Path, frames: Iterable[np.ndarray], fps: float, quality: float = 6.0) -> int:
+    """Encode RGB uint8 frames (H, W, 3; all the same size) as an H.264/yuv420p mp4; returns the frame count.
+
+    Frames are consumed lazily, so a generator streams straight from the renderer to ffmpeg.
+    """
+    if not fps > 0:
+        raise InferactError(f"video fps must be > 0, got {fps}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = None
+    size = None
+    count = 0
+    try:
+        for frame in frames:
+            frame = np.asarray(frame)
+            if frame.ndim != 3 or frame.shape[2] != 3:
+                raise InferactError(f"video frames must be (H, W, 3) RGB arrays, got shape {frame.shape}")
+            frame = pad_to_macro_block(np.ascontiguousarray(frame, dtype=np.uint8))
+            if writer is None:
+                size = (frame.shape[1], frame.shape[0])
+                writer = imageio_ffmpeg.write_frames(
+                    str(path), size, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
+                    fps=float(fps), quality=quality, macro_block_size=MACRO_BLOCK, ffmpeg_log_level="error",
+                )
+                writer.send(None)  # start ffmpeg
+            elif (frame.shape[1], frame.shape[0]) != size:
+                raise InferactError(f"video frame {count} has size {frame.shape[1]}x{frame.shape[0]}, expected {size[0]}x{size[1]}")
+            writer.send(frame)
+            count += 1
+    finally:
+        if writer is not None:
+            writer.close()
+    if count == 0:
+        raise InferactError(f"no frames to write to {path}; the motion is empty")
+    return count
+
+
+def probe_video(path: str | Path) -> dict:
+    """Decode a video completely and report ``codec``, ``width``, ``height``, ``frames`` (decoded count) and ``fps``.
+
+    Decoding every frame (rather than trusting the container header) is what
+    proves the file is playable.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InferactError(f"video {path} does not exist")
+    header = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
+                            capture_output=True, text=True).stderr
+    match = re.search(r"Video: (\w+)", header)
+    if match is None:
+        raise InferactError(f"{path} has no video stream; re-render it")
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    width, height = meta["size"]
+    frames = sum(1 for _ in reader)
+    pix = re.search(r"Video: \w+[^,]*, (\w+)", header)
+    return {
+        "codec": match.group(1),
+        "pix_fmt": pix.group(1) if pix else "",
+        "width": int(width),
+        "height": int(height),
+        "frames": frames,
+        "fps": float(meta["fps"]),
+    }
