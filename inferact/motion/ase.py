@@ -206,3 +206,43 @@ def hinges_from_local_rotations(local_rotation: np.ndarray, clip_to_range: bool 
 def root_quaternion_wxyz(local_rotation: np.ndarray) -> np.ndarray:
     """MuJoCo wxyz root orientation (T, 4): the file's rotation[:, 0] is the global pelvis orientation."""
     return rot.xyzw_to_wxyz(rot.normalize(local_rotation[:, 0]))
+
+
+def local_rotations_from_qpos(qpos: np.ndarray) -> np.ndarray:
+    """Inverse conversion: local xyzw rotations (T, 15, 4) of a humanoid qpos track (T, 35)."""
+    qpos = np.asarray(qpos, dtype=np.float64)
+    T = len(qpos)
+    mats = np.tile(np.eye(3), (T, sk.NUM_BODIES, 1, 1))
+    mats[:, 0] = rot.quat_to_matrix(rot.wxyz_to_xyzw(qpos[:, 3:7]))
+    for body, first, count in sk.JOINT_BODIES:
+        R = np.tile(np.eye(3), (T, 1, 1))
+        for k in range(count):
+            axis = int(np.argmax(np.abs(sk.JOINTS[first + k].axis)))
+            R = R @ (rot.rot_x, rot.rot_y, rot.rot_z)[axis](qpos[:, 7 + first + k])
+        mats[:, body] = R
+    return rot.make_continuous(rot.matrix_to_quat(mats))
+
+
+def write_skeleton_motion(path: str | Path, qpos: np.ndarray, fps: float) -> None:
+    """Write a humanoid qpos track as an ASE SkeletonMotion ``.npy`` (same layout as the poselib files)."""
+    from collections import OrderedDict
+
+    local = local_rotations_from_qpos(qpos).astype(np.float32)
+    tree = OrderedDict(
+        node_names=list(sk.BODY_NAMES),
+        parent_indices={"arr": np.array(sk.BODY_PARENTS, dtype=np.int64), "context": {"dtype": "int64"}},
+        local_translation={"arr": sk.BODY_OFFSETS.astype(np.float32), "context": {"dtype": "float32"}},
+    )
+    T = len(qpos)
+    data = OrderedDict(
+        rotation={"arr": local, "context": {"dtype": "float32"}},
+        root_translation={"arr": np.asarray(qpos[:, :3], dtype=np.float32), "context": {"dtype": "float32"}},
+        global_velocity={"arr": np.zeros((T, sk.NUM_BODIES, 3), np.float32), "context": {"dtype": "float32"}},
+        global_angular_velocity={"arr": np.zeros((T, sk.NUM_BODIES, 3), np.float32), "context": {"dtype": "float32"}},
+        skeleton_tree=tree,
+        is_local=True,
+        fps=fps,
+        __name__="SkeletonMotion",
+    )
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    np.save(path, data, allow_pickle=True)

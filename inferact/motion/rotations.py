@@ -133,3 +133,23 @@ def hinge_angle_projection(R: np.ndarray, axis: int) -> np.ndarray:
 def hinge_angle_twist(q: np.ndarray, axis: int) -> np.ndarray:
     """Twist angle of xyzw quaternions q (..., 4) about x/y/z (swing-twist decomposition), in (-pi, pi]."""
     return wrap_angle(2.0 * np.arctan2(q[..., axis], q[..., 3]))
+
+
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """xyzw unit quaternions (..., 4) of rotation matrices (..., 3, 3) (Shepperd's method, w >= 0)."""
+    R = np.asarray(R, dtype=np.float64)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    # four candidate formulas; use the one with the largest (most stable) denominator per element
+    cands = np.stack(
+        [
+            np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1], 1 + m00 + m11 + m22], -1),
+            np.stack([1 + m00 - m11 - m22, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 2, 1] - R[..., 1, 2]], -1),
+            np.stack([R[..., 0, 1] + R[..., 1, 0], 1 - m00 + m11 - m22, R[..., 1, 2] + R[..., 2, 1], R[..., 0, 2] - R[..., 2, 0]], -1),
+            np.stack([R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 - m00 - m11 + m22, R[..., 1, 0] - R[..., 0, 1]], -1),
+        ],
+        -2,
+    )
+    pick = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22], -1), axis=-1)
+    q = np.take_along_axis(cands, pick[..., None, None], axis=-2)[..., 0, :]
+    q = normalize(q)
+    return np.where(q[..., 3:4] < 0, -q, q)

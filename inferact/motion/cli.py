@@ -1,0 +1,151 @@
+"""``inferact motion``: inspect, convert and synthesise reference motions."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from inferact.errors import InferactError
+
+
+def _fps(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"fps must be a number, got {text!r}") from None
+    return value  # the range (> 0) is checked by the loader so the error is one InferactError line
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "motion",
+        help="inspect, convert and synthesise reference motions",
+        description="Reference motions: ASE SkeletonMotion .npy files or the project's own .npz.",
+    )
+    sub = parser.add_subparsers(dest="motion_command", metavar="ACTION", required=True)
+
+    info = sub.add_parser(
+        "info",
+        help="summarise a motion file",
+        description="Print frames, fps, duration, root height range, the ground offset applied on loading, "
+        "and the detected interaction window(s) (sit / lie / none).",
+    )
+    info.add_argument("file", metavar="FILE", help="ASE SkeletonMotion .npy or inferact .npz")
+    info.add_argument("--fps", type=_fps, default=30.0, help="control rate the clip is resampled to (default 30)")
+    info.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    info.set_defaults(func=cmd_info)
+
+    export = sub.add_parser(
+        "export",
+        help="convert a motion to the project's .npz",
+        description="Resample to --fps, ground-correct, crop, estimate contacts and write an .npz with keys "
+        "fps, qpos (T,35), qvel (T,34), body_names (15), body_pos (T,15,3), contact (T,).",
+    )
+    export.add_argument("file", metavar="FILE", help="ASE SkeletonMotion .npy or inferact .npz")
+    export.add_argument("--out", required=True, metavar="OUT.npz", help="output path")
+    export.add_argument("--fps", type=_fps, default=30.0, help="output frame rate (default 30)")
+    export.add_argument("--start", type=float, default=None, metavar="S", help="keep from S seconds")
+    export.add_argument("--end", type=float, default=None, metavar="E", help="keep up to E seconds")
+    export.add_argument("--crop", choices=("auto",), default=None,
+                        help="'auto': keep the first detected sit/lie window (2 s margins)")
+    export.add_argument("--clip-ranges", action="store_true",
+                        help="clip hinge angles to the joint ranges (default: keep the exact angles and warn)")
+    export.set_defaults(func=cmd_export)
+
+    synth = sub.add_parser(
+        "synth",
+        help="synthesise a procedural motion with a ground-truth layout",
+        description="Generate a procedural sit / lie / vault motion for a support of the given height "
+        "and write it (with its ground-truth layout) as .npz.",
+    )
+    synth.add_argument("kind", choices=("sit", "lie", "vault"), help="interaction to synthesise")
+    synth.add_argument("--height", type=float, required=True, metavar="H", help="support height in metres")
+    synth.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    synth.add_argument("--fps", type=_fps, default=30.0, help="frame rate (default 30)")
+    synth.add_argument("--out", required=True, metavar="OUT.npz", help="output path")
+    synth.set_defaults(func=cmd_synth)
+
+
+def _warn(report) -> None:
+    for line in report.warnings:
+        print(f"warning: {line}", file=sys.stderr)
+
+
+def motion_summary(motion, report) -> dict:
+    """The facts ``motion info`` prints, as a JSON-ready dict."""
+    root_z = motion.qpos[:, 2]
+    return {
+        "file": report.path,
+        "format": report.format,
+        "name": motion.name,
+        "frames": motion.num_frames,
+        "fps": motion.fps,
+        "duration_s": round(motion.duration, 4),
+        "source_fps": report.source_fps,
+        "source_frames": report.source_frames,
+        "root_height_min": round(float(root_z.min()), 4),
+        "root_height_max": round(float(root_z.max()), 4),
+        "ground_offset_m": round(report.ground_offset, 4),
+        "out_of_range_frames": report.out_of_range_frames,
+        "contact_frames": int(np.count_nonzero(motion.contact)),
+        "windows": [{"start_s": w.start_s, "end_s": w.end_s, "kind": w.kind} for w in report.windows],
+        "layout": [vars(o) for o in motion.layout],
+        "warnings": list(report.warnings),
+    }
+
+
+def cmd_info(args) -> int:
+    from inferact.motion.load import load_motion_report
+
+    motion, report = load_motion_report(args.file, fps=args.fps)
+    summary = motion_summary(motion, report)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    _warn(report)
+    print(f"{summary['file']} ({summary['format']})")
+    print(f"  frames      {summary['frames']} at {summary['fps']:g} fps ({summary['duration_s']:.2f} s; "
+          f"source {summary['source_frames']} at {summary['source_fps']:g} fps)")
+    print(f"  root height {summary['root_height_min']:.3f} .. {summary['root_height_max']:.3f} m")
+    print(f"  ground offset applied {summary['ground_offset_m']:+.3f} m (lowest foot point -> z = 0)")
+    print(f"  contact frames (non-floor support) {summary['contact_frames']}")
+    for w in summary["windows"]:
+        print(f"  window {w['kind']:4s} {w['start_s']:.2f} .. {w['end_s']:.2f} s")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from inferact.motion.load import load_motion_report
+    from inferact.motion.motion import save_npz
+
+    motion, report = load_motion_report(
+        args.file, fps=args.fps, start=args.start, end=args.end, crop=args.crop, clip_to_range=args.clip_ranges
+    )
+    _warn(report)
+    save_npz(motion, args.out)
+    crop = f", cropped to {report.crop[0]:.2f} .. {report.crop[1]:.2f} s" if report.crop else ""
+    print(f"wrote {args.out}: {motion.num_frames} frames at {motion.fps:g} fps ({motion.duration:.2f} s{crop}), "
+          f"ground offset {report.ground_offset:+.3f} m, {int(np.count_nonzero(motion.contact))} contact frames")
+    return 0
+
+
+def cmd_synth(args) -> int:
+    from inferact.motion.motion import save_npz
+
+    if not (np.isfinite(args.fps) and args.fps > 0):
+        raise InferactError(f"--fps must be > 0, got {args.fps:g}")
+    if not (np.isfinite(args.height) and args.height > 0):
+        raise InferactError(f"--height must be a positive number of metres, got {args.height:g}")
+    from inferact.motion.procedural import synthesize  # written by the procedural-motion module; imported lazily
+
+    motion = synthesize(args.kind, args.height, seed=args.seed, fps=args.fps)
+    save_npz(motion, args.out)
+    print(f"wrote {args.out}: {args.kind} motion, {motion.num_frames} frames at {motion.fps:g} fps ({motion.duration:.2f} s)")
+    print("ground-truth layout:")
+    for o in motion.layout:
+        print(f"  {o.category}: support height {o.support_height:.3f} m at ({o.x:.3f}, {o.y:.3f}), "
+              f"yaw {np.degrees(o.yaw):.1f} deg, size {o.size[0]:.2f} x {o.size[1]:.2f} x {o.size[2]:.2f} m")
+    return 0
