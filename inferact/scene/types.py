@@ -40,6 +40,8 @@ class ObjectSpec:
     mesh_factory: Callable[[], "object"] | None = field(default=None, compare=False, repr=False)
     """Returns the render mesh (a ``trimesh.Trimesh``); the box union itself when None."""
     source: str = "builtin"
+    support_center: tuple[float, float] = (0.0, 0.0)
+    """Object-frame (x, y) of the middle of the support surface (where the pelvis or the hands go)."""
 
     @property
     def footprint(self) -> tuple[float, float]:
