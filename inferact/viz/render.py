@@ -72,7 +72,11 @@ def ensure_offscreen_gl() -> None:
 
 
 def resolve_objects(layout: Layout | None, objects: Mapping[str, ObjectSpec] | Iterable[ObjectSpec] | None) -> dict[str, ObjectSpec]:
-    """The specs of every object a layout names, as a dict; looks names up in the catalogue when ``objects`` is None."""
+    """The specs of every object a layout names, as a dict.
+
+    With ``objects`` None, names are looked up in the built-in catalogue; an
+    explicit table must contain every name the layout uses.
+    """
     if objects is None:
         table: dict[str, ObjectSpec] = {}
     elif isinstance(objects, Mapping):
@@ -81,9 +85,11 @@ def resolve_objects(layout: Layout | None, objects: Mapping[str, ObjectSpec] | I
         table = {o.name: o for o in objects}
     if layout is None:
         return table
-    for slot in layout.slots:
+    for i, slot in enumerate(layout.slots):
         if slot.object is None or slot.object in table:
             continue
+        if objects is not None:
+            raise InferactError(f"layout slot {i} names object {slot.object!r}, which is not among the given objects {sorted(table)}")
         try:
             from inferact.scene.catalogue import get_object
         except ImportError as exc:
