@@ -147,7 +147,7 @@ def interaction_windows(motion: Motion, config: WindowConfig = WindowConfig()) -
         kind = "lie" if np.any(labels[a:b] == POSE_LIE) else "sit"
         start = max(0.0, a / motion.fps - config.margin_s)
         end = min(motion.duration, (b - 1) / motion.fps + config.margin_s)
-        windows.append(Window(round(float(start), 6), round(float(end), 6), kind))
+        windows.append(Window(float(start), float(end), kind))
     # margins can make neighbouring windows overlap: fuse those
     fused = [windows[0]]
     for w in windows[1:]:
@@ -186,8 +186,8 @@ def crop_time(motion: Motion, start: float | None = None, end: float | None = No
         raise InferactError(f"--end {e:g} s is outside the clip (0 to {duration:.2f} s); pick an end inside it")
     if e <= s:
         raise InferactError(f"--end {e:g} s must be after --start {s:g} s")
-    first = int(np.ceil(s * motion.fps - 1e-6))
-    last = min(motion.num_frames - 1, int(np.floor(e * motion.fps + 1e-6)))
+    first = int(np.ceil(s * motion.fps - 1e-3))  # tolerate rounded bounds (1e-3 frame)
+    last = min(motion.num_frames - 1, int(np.floor(e * motion.fps + 1e-3)))
     return crop_frames(motion, first, last + 1)
 
 
