@@ -1,0 +1,139 @@
+"""Procedural sit: stand in front of a seat, lower onto it, sit still, stand back up.
+
+Built in the heading frame of :mod:`inferact.motion.ik` with the seated pelvis
+sphere centre above x = 0. The feet stay planted for the whole clip (zero
+sliding by construction); the pelvis follows min-jerk keyframes; while the
+feet carry the body (standing, lowering, rising) the torso lean is solved per
+frame so that the centre of mass stays over the feet, and it blends into the
+seated posture only once the pelvis rests on the seat.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from inferact.character import skeleton as sk
+from inferact.motion import ik
+from inferact.motion.procedural_checks import box_signed_distance, centre_of_mass, geom_samples
+from inferact.motion.motion import GroundTruthObject
+
+SEATED_PELVIS_PITCH = -0.8  # posterior pelvic tilt when seated: lifts the hips so the thighs rest, not sink
+SEATED_TORSO_PITCH = 0.08
+STAND_KNEE_DROP = 0.012  # standing pelvis this much below full leg extension (soft knees)
+COM_TARGET_AHEAD = 0.0  # balance target: CoM this far ahead of the ankle (foot spans -0.044..+0.134)
+THIGH_SINK_LIMIT = 0.014  # max thigh penetration into the seat's front edge when sizing the seat
+MIN_FRONT_EDGE = 0.025  # the seat extends at least this far ahead of the seated pelvis centre
+LEAN_RANGE = (-0.3, 1.45)  # torso pitch searched by the balance solve (rad)
+SEAT_CLEARANCE = 0.004  # seated pelvis sphere this far above the seat top (resting, never sunk)
+ABDOMEN_MAX = 1.45  # abdomen_y stays below this (range limit 90 deg)
+PELVIS_SHARE = 0.3  # fraction of a forward lean taken by the pelvis (the rest by the abdomen)
+
+NECK_RANGE = (-0.65, 0.9)  # inside neck_y's range (-40, 60 deg)
+
+# arm keyposes: right shoulder x, absolute shoulder pitch, shoulder z, elbow, then left
+ARMS_STAND = np.array([-0.12, -0.15, 0.0, -0.3, 0.12, -0.15, 0.0, -0.3])
+ARMS_REACH = np.array([-0.1, -1.25, 0.0, -0.1, 0.1, -1.25, 0.0, -0.1])
+ARMS_LAP = np.array([-0.25, -0.55, 0.0, -1.05, 0.25, -0.55, 0.0, -1.05])
+
+
+def seated_ankle_offset(height: float) -> float:
+    """Ankle x ahead of the seated pelvis centre: feet tucked in so the CoM can pass over them at seat-off."""
+    return float(np.interp(height, [0.2, 0.45, 0.6, 0.8], [0.19, 0.17, 0.12, 0.09]))
+
+
+def seat_category(height: float) -> str:
+    """'stool' below 0.3 m (footstool) and above 0.55 m (high stool), 'chair' in between."""
+    return "chair" if 0.3 <= height <= 0.55 else "stool"
+
+
+def _track(t, pelvis_centre, lean, base_pitch, ankle_x, arms):
+    """Pose track: torso pitch = lean; the pelvis takes PELVIS_SHARE of it on top of its base tilt."""
+    T = len(t)
+    arms = arms.copy()
+    arms[:, [1, 5]] -= lean[:, None]  # shoulder pitch is given absolute (arms stay pointing where they reach)
+    ankles = np.broadcast_to(np.array([[ankle_x, ik.ANKLE_HEIGHT]] * 2), (T, 2, 2)).copy()
+    return ik.PoseTrack(
+        pelvis_centre=pelvis_centre,
+        pelvis_pitch=np.maximum(base_pitch + PELVIS_SHARE * lean, lean - ABDOMEN_MAX),
+        torso_pitch=lean,
+        neck_pitch=np.clip(-0.45 * lean, NECK_RANGE[0], NECK_RANGE[1]),
+        ankles=ankles,
+        foot_pitch=np.zeros((T, 2)),
+        arms=arms,
+    )
+
+
+def balance_lean(t, pelvis_centre, base_pitch, ankle_x, arms, iters: int = 30) -> np.ndarray:
+    """Per-frame lean (T,) putting the CoM at ankle_x + COM_TARGET_AHEAD (bisection; CoM x grows with lean)."""
+    lo = np.full(len(t), LEAN_RANGE[0])
+    hi = np.full(len(t), LEAN_RANGE[1])
+    target = ankle_x + COM_TARGET_AHEAD
+    for _ in range(iters):
+        mid = (lo + hi) / 2
+        q = ik.assemble_qpos(_track(t, pelvis_centre, mid, base_pitch, ankle_x, arms), 0.0, np.zeros(2))
+        ahead = centre_of_mass(q)[:, 0] > target
+        hi = np.where(ahead, mid, hi)
+        lo = np.where(ahead, lo, mid)
+    return (lo + hi) / 2
+
+
+def seat_front_edge(qpos: np.ndarray, height: float, width: float, depth: float) -> float:
+    """Furthest-forward seat front edge (heading x) at which no geom of any frame sinks more than THIGH_SINK_LIMIT.
+
+    With the feet tucked in for a balanced seat-off the thighs slope down from the hips on
+    chairs and high stools, so the seat is sized to end where they would otherwise sink in
+    (the character perches on the front of the seat, as people do before standing up).
+    """
+    pts, radii, _ = geom_samples(qpos)
+    for front in np.arange(0.30, MIN_FRONT_EDGE, -0.01):
+        box = GroundTruthObject("seat", height, front - depth / 2, 0.0, -np.pi / 2, (width, depth, height))
+        if (radii - box_signed_distance(pts, box)).max() <= THIGH_SINK_LIMIT:
+            return float(front)
+    return MIN_FRONT_EDGE
+
+
+def sit_motion(height: float, rng: np.random.Generator, fps: float):
+    """qpos (T, 35), contact_gt (T,) and the seat (a GroundTruthObject), all in the heading frame."""
+    h = float(height)
+    ankle_x = seated_ankle_offset(h) + rng.uniform(-0.02, 0.02)
+    stand_hip_z = ik.ANKLE_HEIGHT + ik.THIGH + ik.SHIN - STAND_KNEE_DROP
+    stand_centre = np.array([ankle_x + 0.01, 0.0, stand_hip_z + ik.PELVIS_SPHERE_Z])
+    seat_centre = np.array([0.0, 0.0, h + sk.PELVIS_RADIUS + SEAT_CLEARANCE])
+    base_seated = SEATED_PELVIS_PITCH - PELVIS_SHARE * SEATED_TORSO_PITCH
+
+    # timeline (s): stand, lower, settle+sit, prepare, rise, stand
+    t_stand = rng.uniform(0.8, 1.3)
+    t_down = rng.uniform(1.9, 2.4)
+    t_sit = rng.uniform(2.6, 3.4)
+    t_up = rng.uniform(1.8, 2.3)
+    t_end = rng.uniform(0.8, 1.3)
+    blend = 0.7
+    t_touch = t_stand + t_down
+    t_off = t_touch + t_sit
+    total = t_off + t_up + t_end
+    T = int(round(total * fps)) + 1
+    t = np.arange(T) / fps
+
+    # pelvis: a straight min-jerk path between standing and seated (no pass over the seat edge
+    # before the pelvis has tilted back, which would sink the thighs); the tilt runs with it
+    key_t = [0, t_stand, t_touch, t_off, t_off + t_up, total]
+    centre = ik.keyframe_track(t, key_t, [stand_centre, stand_centre, seat_centre, seat_centre, stand_centre, stand_centre])
+    base = ik.keyframe_track(t, key_t, [0, 0, base_seated, base_seated, 0, 0])
+    arms = ik.keyframe_track(t, [0, t_stand, t_touch - 0.2, t_touch + blend + 0.3, t_off - blend - 0.3, t_off + 0.3, t_off + t_up, total],
+                             [ARMS_STAND, ARMS_STAND, ARMS_REACH, ARMS_LAP, ARMS_LAP, ARMS_REACH, ARMS_STAND, ARMS_STAND])
+
+    lean = balance_lean(t, centre, base, ankle_x, arms)
+    # seated: blend the balance lean into the upright seated posture (w = 1 fully seated)
+    w = ik.keyframe_track(t, [0, t_touch, t_touch + blend, t_off - blend, t_off, total], [0, 0, 1, 1, 0, 0])
+    lean = (1 - w) * lean + w * SEATED_TORSO_PITCH
+    track = _track(t, centre, lean, base, ankle_x, arms)
+    qpos = ik.assemble_qpos(track, 0.0, np.zeros(2))
+    contact = (t >= t_touch - 0.5 / fps) & (t <= t_off + 0.5 / fps)
+
+    # the seat: its front edge where the thighs would start to sink, its back behind the pelvis
+    category = seat_category(h)
+    depth = (0.42 if category == "chair" else 0.36) + rng.uniform(-0.03, 0.03)
+    width = 0.46 + rng.uniform(-0.03, 0.03)
+    front = seat_front_edge(qpos[::2], h, width, depth)
+    seat = GroundTruthObject(category, h, front - depth / 2, 0.0, -np.pi / 2, (width, depth, h))
+    return qpos, contact, seat

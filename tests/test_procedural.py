@@ -1,0 +1,133 @@
+"""Procedural motions: physical plausibility against their own ground-truth support, and input checks."""
+
+import numpy as np
+import pytest
+
+from inferact.character import skeleton as sk
+from inferact.character.kinematics import forward_kinematics
+from inferact.errors import InferactError
+from inferact.motion import ik
+from inferact.motion import procedural_checks as pc
+from inferact.motion.procedural import synthesize
+
+TOL = 0.02  # metres: sliding, resting and penetration tolerance of the brief
+
+
+def _box_local(points, obj):
+    """World points (..., 3) in the object's frame."""
+    c, s = np.cos(obj.yaw), np.sin(obj.yaw)
+    rel = points[..., :2] - np.array([obj.x, obj.y])
+    return np.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1]], -1)
+
+
+def _common_checks(m, kind, height):
+    q, obj, contact = m.qpos, m.layout[0], m.contact_gt
+    assert len(m.layout) == 1 and obj.support_height == pytest.approx(height)
+    assert contact.shape == (m.num_frames,) and contact.dtype == bool
+    np.testing.assert_array_equal(m.contact, contact)
+    assert 0.15 < contact.mean() < 0.8
+    # no joint beyond its range
+    j = q[:, 7:]
+    assert np.all(j >= sk.DOF_LOW - 1e-9) and np.all(j <= sk.DOF_HIGH + 1e-9)
+    # not sunk into the support, not below the floor
+    assert pc.support_penetration(q, obj).max() <= TOL
+    assert pc.floor_penetration(q).max() <= TOL
+    # smooth: bounded linear and angular accelerations of every coordinate
+    acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
+    assert acc[:, :3].max() < 5.0, acc[:, :3].max()
+    assert acc[:, 3:].max() < 60.0, acc[:, 3:].max()
+    # feet planted without sliding while in stance (on the floor or on the support top)
+    soles = pc.foot_soles(q)
+    stance = pc.foot_stance(soles, m.fps, (0.0, height))
+    assert stance.mean() > 0.3
+    assert pc.foot_sliding(soles, stance) < TOL
+    return soles, stance
+
+
+@pytest.mark.parametrize("height,seed", [(0.2, 0), (0.45, 1), (0.62, 3), (0.8, 2)])
+def test_sit_is_physically_plausible(height, seed):
+    m = synthesize("sit", height, seed)
+    assert m.name == f"sit_h{height:.2f}_s{seed}"
+    assert 8.0 <= m.duration <= 12.0
+    soles, stance = _common_checks(m, "sit", height)
+    obj, contact = m.layout[0], m.contact_gt
+    assert obj.category == ("chair" if 0.3 <= height <= 0.55 else "stool")
+    # the pelvis sphere rests on the seat top during contact, inside the footprint, and is above it otherwise
+    low = pc.geom_lowest_z(m.qpos, "pelvis")
+    assert np.abs(low[contact] - height).max() <= TOL
+    assert low[~contact].min() >= height - 1e-6
+    pts, _, owner = pc.geom_samples(m.qpos)
+    centre = _box_local(pts[:, owner == sk.GEOM_NAMES.index("pelvis")][:, 0], obj)
+    w, d, _ = obj.size
+    assert np.all(np.abs(centre[contact, 0]) < w / 2) and np.all(np.abs(centre[contact, 1]) < d / 2)
+    # seated facing the object's front (+y of the object frame)
+    pelvis_x = np.stack([1 - 2 * (m.qpos[:, 5] ** 2 + m.qpos[:, 6] ** 2), 2 * (m.qpos[:, 4] * m.qpos[:, 5] + m.qpos[:, 3] * m.qpos[:, 6])], -1)
+    front = np.array([-np.sin(obj.yaw), np.cos(obj.yaw)])
+    heading = pelvis_x[contact] / np.linalg.norm(pelvis_x[contact], axis=1, keepdims=True)
+    assert np.all(heading @ front > 0.99)
+    # balanced: CoM over both planted feet whenever the seat does not carry the body
+    free = ~contact
+    assert np.all(stance[free].all(axis=1))
+    assert pc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
+
+
+def test_sit_is_deterministic_and_seed_dependent():
+    a, b, c = synthesize("sit", 0.45, 5), synthesize("sit", 0.45, 5), synthesize("sit", 0.45, 6)
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    assert a.layout == b.layout
+    assert (a.layout[0].x, a.layout[0].yaw) != (c.layout[0].x, c.layout[0].yaw)
+    assert np.hypot(a.layout[0].x, a.layout[0].y) < 3.0
+
+
+def test_sit_is_fast_enough():
+    import time
+
+    t0 = time.perf_counter()
+    synthesize("sit", 0.5, 11)
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_planar_leg_ik_matches_forward_kinematics():
+    T = 4
+    track = ik.PoseTrack(
+        pelvis_centre=np.tile([0.0, 0.0, 0.55], (T, 1)),
+        pelvis_pitch=np.array([-0.6, -0.2, 0.0, 0.4]),
+        torso_pitch=np.array([0.1, 0.4, 0.8, 1.2]),
+        neck_pitch=np.zeros(T),
+        ankles=np.tile([[[0.35, 0.05], [0.2, 0.12]]], (T, 1, 1)),
+        foot_pitch=np.zeros((T, 2)),
+        arms=np.zeros((T, 8)),
+    )
+    yaw, origin = 0.9, np.array([0.5, -1.0])
+    pos, _ = forward_kinematics(ik.assemble_qpos(track, yaw, origin))
+    c, s = np.cos(yaw), np.sin(yaw)
+    for k, (name, lateral) in enumerate((("right_foot", -ik.HIP_Y), ("left_foot", ik.HIP_Y))):
+        p = pos[:, sk.BODY_NAMES.index(name)] - [*origin, 0.0]
+        local = np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1], p[:, 2]], -1)
+        np.testing.assert_allclose(local[:, 0], track.ankles[:, k, 0], atol=1e-9)
+        np.testing.assert_allclose(local[:, 1], lateral, atol=1e-9)
+        np.testing.assert_allclose(local[:, 2], track.ankles[:, k, 1], atol=1e-9)
+    # feet flat: sole corners all at the ankle height minus 5 cm
+    soles = pc.foot_soles(ik.assemble_qpos(track, yaw, origin))
+    np.testing.assert_allclose(soles[:, 0, :, 2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(soles[:, 1, :, 2], 0.07, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(kind="dance", height=0.4), "unknown procedural motion kind"),
+        (dict(kind="sit", height=0.1), "outside the supported range"),
+        (dict(kind="sit", height=0.95), "outside the supported range"),
+        (dict(kind="lie", height=1.2), "outside the supported range"),
+        (dict(kind="vault", height=0.7), "outside the supported range"),
+        (dict(kind="sit", height=float("nan")), "outside the supported range"),
+        (dict(kind="sit", height=0.4, fps=0), "fps must be > 0"),
+        (dict(kind="sit", height=0.4, fps=-30), "fps must be > 0"),
+        (dict(kind="sit", height="tall"), "must be numbers"),
+    ],
+)
+def test_bad_input_raises_one_line_error(kwargs, match):
+    with pytest.raises(InferactError, match=match) as err:
+        synthesize(**kwargs)
+    assert "\n" not in str(err.value)
