@@ -1,0 +1,144 @@
+"""Checkpoints of the whole PPO train state as plain ``.npz`` + JSON.
+
+Each checkpoint is a folder ``ckpt_<iteration>/`` with ``state.npz`` (every
+pytree leaf, exact bytes, no pickle), ``manifest.json`` (leaf paths, shapes,
+dtypes, so a mismatch is reported instead of silently mis-loaded) and
+``config.json`` (the PPO + network config that wrote it). Folders are written
+under a temporary name and renamed, so a crash never leaves a half checkpoint
+as the latest. Loading fills a template train state of the same structure (the
+freshly initialised one), which keeps the code independent of the env's state
+type; if the env state was not saved the template's (freshly reset) one is kept.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from inferact.errors import InferactError
+from inferact.rl.config import PPOConfig
+
+_NAME = re.compile(r"^ckpt_(\d+)$")
+_ENV_PREFIX = ".env_state"
+FORMAT = 1
+
+
+def _is_key(leaf: Any) -> bool:
+    return hasattr(leaf, "dtype") and jax.dtypes.issubdtype(leaf.dtype, jax.dtypes.prng_key)
+
+
+def _flatten(tree: Any) -> tuple[list[tuple[str, Any]], Any]:
+    leaves, treedef = jax.tree_util.tree_flatten_with_path(tree)
+    return [(jax.tree_util.keystr(path), leaf) for path, leaf in leaves], treedef
+
+
+def list_checkpoints(directory: str | Path) -> list[Path]:
+    """Complete checkpoints in ``directory``, oldest first."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    found = []
+    for p in directory.iterdir():
+        m = _NAME.match(p.name)
+        if m and (p / "manifest.json").is_file():
+            found.append((int(m.group(1)), p))
+    return [p for _, p in sorted(found)]
+
+
+def latest_checkpoint(directory: str | Path) -> Path | None:
+    """The newest complete checkpoint, or None."""
+    found = list_checkpoints(directory)
+    return found[-1] if found else None
+
+
+def save_checkpoint(directory: str | Path, train_state: Any, config: PPOConfig, keep: int = 3,
+                    include_env_state: bool = True, extra_meta: dict | None = None) -> Path:
+    """Write ``train_state`` as ``directory/ckpt_<step>`` and keep only the latest ``keep``."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    step = int(jax.device_get(train_state.step))
+    named, _ = _flatten(train_state)
+    arrays, manifest = {}, []
+    for i, (key, leaf) in enumerate(named):
+        if not include_env_state and key.startswith(_ENV_PREFIX):
+            continue
+        is_key = _is_key(leaf)
+        value = np.asarray(jax.device_get(jax.random.key_data(leaf) if is_key else leaf))
+        name = f"leaf_{i:05d}"
+        arrays[name] = value
+        manifest.append({"key": key, "name": name, "shape": list(value.shape), "dtype": str(value.dtype),
+                         "prng_key": bool(is_key)})
+    final = directory / f"ckpt_{step:010d}"
+    tmp = directory / f".tmp_ckpt_{step:010d}_{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    np.savez(tmp / "state.npz", **arrays)
+    meta = {"format": FORMAT, "step": step, "env_steps": step * config.batch_size,
+            "env_state_saved": bool(include_env_state), "saved_at": time.time(),
+            "jax_version": jax.__version__, "leaves": manifest, **(extra_meta or {})}
+    (tmp / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    (tmp / "manifest.json").write_text(json.dumps(meta, indent=1))
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(tmp, final)
+    for old in list_checkpoints(directory)[:-max(1, keep)]:
+        shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def read_checkpoint_config(path: str | Path) -> PPOConfig:
+    """The PPO config stored next to a checkpoint."""
+    path = Path(path)
+    try:
+        return PPOConfig.from_dict(json.loads((path / "config.json").read_text()))
+    except (OSError, ValueError) as exc:
+        raise InferactError(f"cannot read {path / 'config.json'} ({exc}); point at a checkpoint folder written by inferact") from None
+
+
+def load_checkpoint(path: str | Path, template: Any) -> Any:
+    """A train state shaped like ``template`` with the leaves stored at ``path``.
+
+    Raises :class:`InferactError` if the stored structure, shapes or dtypes differ
+    (e.g. the network or num_envs changed since the checkpoint was written).
+    """
+    path = Path(path)
+    try:
+        meta = json.loads((path / "manifest.json").read_text())
+        stored = np.load(path / "state.npz", allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
+    entries = {e["key"]: e for e in meta["leaves"]}
+    named, treedef = _flatten(template)
+    leaves = []
+    with stored:
+        for key, leaf in named:
+            entry = entries.pop(key, None)
+            if entry is None:
+                if key.startswith(_ENV_PREFIX) and not meta["env_state_saved"]:
+                    leaves.append(leaf)
+                    continue
+                raise InferactError(f"checkpoint {path} has no value for {key}; it was written by a different "
+                                    "network/env setup, so start a fresh run or use matching settings")
+            value = stored[entry["name"]]
+            want = np.asarray(jax.random.key_data(leaf)) if _is_key(leaf) else leaf
+            want_shape, want_dtype = tuple(np.shape(want)), str(np.asarray(want).dtype) if not hasattr(want, "dtype") else str(want.dtype)
+            if tuple(value.shape) != want_shape or str(value.dtype) != want_dtype:
+                raise InferactError(f"checkpoint {path}: {key} is {value.dtype}{list(value.shape)} but this run needs "
+                                    f"{want_dtype}{list(want_shape)}; the config changed since it was saved "
+                                    "(see its config.json), so match it or start a fresh run")
+            arr = jnp.asarray(value)
+            leaves.append(jax.random.wrap_key_data(arr, impl=jax.random.key_impl(leaf)) if _is_key(leaf) else arr)
+    if entries:
+        extra = ", ".join(sorted(entries)[:3])
+        raise InferactError(f"checkpoint {path} holds values this run does not have ({extra}...); "
+                            "it was written by a different network/env setup")
+    return jax.tree_util.tree_unflatten(treedef, leaves)
