@@ -6,9 +6,10 @@ A body counts as supported in a frame when it is
 2. clearly above the floor (its lowest geom point higher than ``floor_clearance``,
    so the floor cannot be what holds it), and
 3. load-bearing for the pose: pelvis and thighs when sitting; pelvis, torso,
-   head and any leg part at the pelvis' level when lying; hands and feet that
-   stay planted above the floor while the pelvis moves over them (vaulting,
-   stepping onto a box), and feet resting above the floor in a sit or lie.
+   head and any leg part at the pelvis' level when lying; hands that stay
+   planted below the pelvis while it moves over them (vaulting) or that rest
+   off the lap in a sit or lie (armrests); feet at rest above the floor
+   (a step, a box, a footrest, the bed).
 
 This is what SUMMON-style baselines need as contact bodies; the per-frame flag
 fills :attr:`inferact.motion.motion.Motion.contact` of loaded clips.
@@ -131,6 +132,6 @@ def estimate_contacts(
     for k, b in enumerate(HAND_BODIES):
         below = motion.body_pos[:, b, 2] <= pelvis_z - config.plant_hand_below_pelvis
         parts[:, b] |= _keep_long_runs(base[:, b] & ((moving & below) | ((sit | lie) & off_lap[:, k])), min_len)
-    for b in FOOT_BODIES:
-        parts[:, b] |= _keep_long_runs(base[:, b] & (moving | sit | lie), min_len)
+    for b in FOOT_BODIES:  # a foot at rest clearly above the floor stands on something (a step, a box, a footrest)
+        parts[:, b] |= _keep_long_runs(base[:, b], min_len)
     return ContactEstimate(frames=parts.any(axis=1), parts=parts, pose=pose)
