@@ -125,6 +125,8 @@ def test_planar_leg_ik_matches_forward_kinematics():
         (dict(kind="sit", height=0.4, fps=0), "fps must be > 0"),
         (dict(kind="sit", height=0.4, fps=-30), "fps must be > 0"),
         (dict(kind="sit", height="tall"), "must be numbers"),
+        (dict(kind="lie", height=0.18), "not implemented yet"),
+        (dict(kind="vault", height=0.4), "not implemented yet"),
     ],
 )
 def test_bad_input_raises_one_line_error(kwargs, match):

@@ -6,6 +6,9 @@ generated in a heading frame (see :mod:`inferact.motion.ik`) by a module of
 its own, then yawed and moved to a seed-dependent place; the motion carries
 its support object in ``layout`` and per-frame ``contact_gt`` labels.
 
+Status: "sit" is generated; "lie" and "vault" are validated but raise
+InferactError (not implemented yet).
+
 Category rule for seats (:func:`inferact.motion.procedural_sit.seat_category`):
 "stool" below 0.3 m (footstool) and above 0.55 m (high stool), "chair" in
 between; "bed" for lie; "other" (a plain box, as in the scene catalogue) for vault.
@@ -25,18 +28,16 @@ HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.2, 0.6)}
 PLACEMENT_RADIUS = 2.0  # object centre within this square half-width of the origin
 
 
+IMPLEMENTED = ("sit",)
+"""Kinds with a generator; "lie" and "vault" are specified (HEIGHT_RANGES) but not generated yet."""
+
+
 def _generator(kind: str):
-    if kind == "sit":
-        from inferact.motion.procedural_sit import sit_motion
+    if kind not in IMPLEMENTED:
+        raise InferactError(f"procedural motion {kind!r} is not implemented yet (available: {', '.join(IMPLEMENTED)}); use kind 'sit' or load a clip")
+    from inferact.motion.procedural_sit import sit_motion
 
-        return sit_motion
-    if kind == "lie":
-        from inferact.motion.procedural_lie import lie_motion
-
-        return lie_motion
-    from inferact.motion.procedural_vault import vault_motion
-
-    return vault_motion
+    return sit_motion
 
 
 def to_world(qpos: np.ndarray, obj: GroundTruthObject, yaw: float, centre: np.ndarray):
@@ -73,8 +74,9 @@ def synthesize(kind: str, height: float, seed: int = 0, fps: float = 30.0) -> Mo
         raise InferactError(f"fps must be > 0, got {fps}; use e.g. 30")
     if not (10 <= fps <= 240):
         raise InferactError(f"fps {fps} is outside the supported range [10, 240]; use e.g. 30")
+    generator = _generator(kind)
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, sum(map(ord, kind)), int(round(height * 1000))])
-    qpos, contact, obj = _generator(kind)(height, rng, fps)
+    qpos, contact, obj = generator(height, rng, fps)
     yaw = rng.uniform(-np.pi, np.pi)
     centre = rng.uniform(-PLACEMENT_RADIUS, PLACEMENT_RADIUS, size=2)
     qpos, world_obj = to_world(qpos, obj, yaw, centre)
