@@ -64,14 +64,14 @@ def read_skeleton_motion(path: str | Path) -> AseClip:
     try:
         raw = np.load(path, allow_pickle=True)
         data = raw.item() if isinstance(raw, np.ndarray) and raw.dtype == object and raw.shape == () else raw
-    except (ValueError, OSError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, AttributeError, ImportError, IndexError) as exc:
+    except (ValueError, OSError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, AttributeError, ImportError, IndexError, TypeError) as exc:
         raise InferactError(f"{path} is not a readable .npy file ({type(exc).__name__}); re-export it as an ASE SkeletonMotion") from None
     if not isinstance(data, dict) or "rotation" not in data or "skeleton_tree" not in data:
         raise InferactError(f"{path} is not an ASE SkeletonMotion (expected a pickled dict with 'rotation', 'root_translation', 'skeleton_tree', 'fps')")
     tree = data["skeleton_tree"]
     if not isinstance(tree, dict):
         raise InferactError(f"{path}: 'skeleton_tree' is not a dict; expected an ASE SkeletonMotion")
-    if data.get("is_local", True) is not True and not bool(data.get("is_local")):
+    if not bool(data.get("is_local", True)):
         raise InferactError(f"{path} stores global rotations; re-export it with local rotations (is_local=True)")
 
     names = tuple(str(n) for n in tree.get("node_names", ()))
