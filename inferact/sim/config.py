@@ -1,0 +1,89 @@
+"""Configuration of the tracking environment (frozen; validated on construction)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from inferact.character import skeleton as sk
+from inferact.errors import InferactError
+from inferact.sim.reward import RewardWeights
+from inferact.sim.slots import MAX_SLOTS
+
+# Humanoid geoms that plausibly touch furniture when sitting, lying or leaning.
+DEFAULT_OBJECT_CONTACT_GEOMS = (
+    "pelvis", "upper_waist", "torso", "head",
+    "right_thigh", "left_thigh", "right_shin", "left_shin",
+    "right_foot", "left_foot", "right_hand", "left_hand",
+)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of :class:`inferact.sim.env.TrackingEnv`."""
+
+    num_slots: int = 1
+    """Object slots L in the scene (0..3); the observation ends with 4 L scene values."""
+    boxes_per_slot: int | None = None
+    """Box geoms per slot; None = the largest proxy in the env's object set (fewer boxes, fewer pairs)."""
+    timestep: float = 1.0 / 120.0
+    """Physics step in seconds (120 Hz)."""
+    substeps: int = 4
+    """Physics steps per control step (4 x 120 Hz = 30 Hz control)."""
+    solver_iterations: int = 4
+    """Newton solver iterations per physics step (fewer is faster; NaN resets cover rare blow-ups)."""
+    ls_iterations: int = 6
+    """Line-search iterations per solver iteration."""
+    friction: float = 1.0
+    """Sliding friction of every contact pair."""
+    object_contact_geoms: tuple[str, ...] = DEFAULT_OBJECT_CONTACT_GEOMS
+    """Humanoid geoms paired with every slot box (pairs = len x boxes_per_slot x num_slots)."""
+    floor_contact_geoms: tuple[str, ...] = sk.GEOM_NAMES
+    """Humanoid geoms paired with the floor."""
+    contact_distance: float = 0.01
+    """A humanoid-object pair closer than this (metres) counts as contact for the flag c_t."""
+    episode_length: int = 512
+    """Control steps before a time-limit end (``info['truncation']``)."""
+    termination_distance: float = 0.5
+    """End the episode when any of hands, feet, head, pelvis is farther than this (metres) from the reference."""
+    fall_height: float = 0.3
+    """End the episode when the pelvis or head is this much (metres) lower than the reference's."""
+    reference_state_init: bool = True
+    """Start episodes at a random frame of a random clip; False = frame 0 of a random clip."""
+    init_pos_noise: float = 0.0
+    """Uniform noise (+- metres) added to the initial root position x, y, z (0 = exact reference)."""
+    init_joint_noise: float = 0.0
+    """Uniform noise (+- radians) added to the initial hinge angles (0 = exact reference)."""
+    layout_mode: str = "hold"
+    """'hold': keep each env's layout across resets (set it with set_layout); 'random': a new random layout per episode."""
+    random_layout_radius: float = 1.0
+    """'random' mode: placements uniform in [-r, r]^2 around the origin, yaw uniform in [-pi, pi)."""
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    """Tracking reward weights and scales."""
+
+    def __post_init__(self):
+        checks = [
+            (0 <= self.num_slots <= MAX_SLOTS, f"num_slots must be in 0..{MAX_SLOTS}, got {self.num_slots}"),
+            (self.substeps >= 1, f"substeps must be >= 1, got {self.substeps}"),
+            (self.timestep > 0, f"timestep must be > 0, got {self.timestep}"),
+            (self.solver_iterations >= 1 and self.ls_iterations >= 1, "solver_iterations and ls_iterations must be >= 1"),
+            (self.episode_length >= 1, f"episode_length must be >= 1, got {self.episode_length}"),
+            (self.termination_distance > 0 and self.fall_height > 0, "termination_distance and fall_height must be > 0"),
+            (self.layout_mode in ("hold", "random"), f"layout_mode must be 'hold' or 'random', got {self.layout_mode!r}"),
+            (self.init_pos_noise >= 0 and self.init_joint_noise >= 0, "initial-state noise must be >= 0"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise InferactError(message)
+
+    @property
+    def control_dt(self) -> float:
+        return self.timestep * self.substeps
+
+    def override(self, **changes) -> "EnvConfig":
+        """A copy with ``changes``; an unknown key is an error (no silently ignored typos)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise InferactError(f"unknown env config key(s) {unknown}; valid keys: {sorted(names)}")
+        return dataclasses.replace(self, **changes)

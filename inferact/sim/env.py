@@ -1,0 +1,294 @@
+"""The batched MJX motion-tracking environment (playground style: pure reset/step for ONE env; vmap to batch).
+
+Per env: a reference clip and time (reference state initialisation), a layout
+(object id + x, y, yaw per slot, in ``info``) realised through mocap poses and
+per-env box sizes/positions (see :mod:`inferact.sim.slots`), and the MJX state.
+
+``step`` auto-resets: after a done step, ``obs``/``data`` and the episode fields of
+``info`` (``motion_id``, ``ref_time``, ``step``, layout) belong to the next
+episode, while ``reward``, ``done``, ``metrics``, ``info['truncation']`` and
+``info['ref_frame_index']`` describe the step that ended. A blown-up env (any
+non-finite qpos, qvel, obs or reward) gets reward 0, is reset and is counted in
+``metrics['nan_resets']``; NaN never reaches obs or reward because the reset
+state is selected, not mixed in.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from inferact.character import skeleton as sk
+from inferact.character.mjcf import PhysicsOptions
+from inferact.errors import InferactError
+from inferact.motion.library import MotionLibrary, build_library, frame_index, sample_frame
+from inferact.scene.types import Layout, ObjectSpec
+from inferact.sim import observation as ob
+from inferact.sim.config import EnvConfig
+from inferact.sim.reward import TERMS, tracking_reward
+from inferact.sim.slots import (
+    build_object_table,
+    check_layout_values,
+    layout_arrays,
+    slot_features,
+    slot_geometry,
+)
+from inferact.sim.world import build_world
+
+try:  # the PPO engineer's shared State, when present
+    from inferact.rl.types import State
+except ImportError:  # pragma: no cover - fallback keeps this module usable on its own
+    from flax import struct
+
+    @struct.dataclass
+    class State:
+        data: object
+        obs: jax.Array
+        reward: jax.Array
+        done: jax.Array
+        metrics: dict = struct.field(default_factory=dict)
+        info: dict = struct.field(default_factory=dict)
+
+
+_BODY = slice(1, 1 + sk.NUM_BODIES)  # MuJoCo body 0 is the world
+_METRIC_IDS = np.array(sk.METRIC_BODY_IDS, np.int32)
+_PELVIS, _HEAD = sk.BODY_NAMES.index("pelvis"), sk.BODY_NAMES.index("head")
+_DOF_LOW = jnp.asarray(sk.DOF_LOW, jnp.float32)
+_DOF_HIGH = jnp.asarray(sk.DOF_HIGH, jnp.float32)
+METRIC_KEYS = tuple(f"r_{t}" for t in TERMS) + (
+    "reward", "contact", "fell", "terminated", "truncated", "max_body_error", "nan_resets",
+)
+
+
+def _contact_of(d: mjx.Data):
+    impl = getattr(d, "_impl", None)
+    return impl.contact if impl is not None and hasattr(impl, "contact") else d.contact
+
+
+class TrackingEnv:
+    """Humanoid + L object slots tracking reference clips; ``reset(rng)`` / ``step(state, action)`` are pure."""
+
+    def __init__(
+        self,
+        motions: Sequence | MotionLibrary,
+        objects: Sequence[ObjectSpec] = (),
+        layout: Layout | None = None,
+        config: EnvConfig = EnvConfig(),
+    ):
+        # everything a user can get wrong is checked here, before any JAX compile
+        self.config = config
+        self.library = motions if isinstance(motions, MotionLibrary) else build_library(motions)
+        self.objects = build_object_table(objects, config.boxes_per_slot)
+        ids, q = layout_arrays(layout, self.objects, config.num_slots)
+        self.default_layout_ids = jnp.asarray(ids)
+        self.default_layout_q = jnp.asarray(q)
+        options = PhysicsOptions(
+            timestep=config.timestep, iterations=config.solver_iterations,
+            ls_iterations=config.ls_iterations, friction=config.friction,
+        )
+        self.world = build_world(
+            config.num_slots, self.objects.boxes_per_slot, tuple(config.object_contact_geoms),
+            tuple(config.floor_contact_geoms), options,
+        )
+        self.mj_model = self.world.model
+        self.mjx_model = mjx.put_model(self.mj_model, impl="jax")
+        self._data0 = mjx.make_data(self.mjx_model, impl="jax")
+        self._slot_geoms = jnp.asarray(self.world.slot_geom_ids.reshape(-1))
+        self._slot_mocaps = jnp.asarray(self.world.slot_mocap_ids)
+        self._object_geoms = jnp.asarray(self.world.slot_geom_ids.reshape(-1))
+        self._durations = self.library.duration
+
+    # ---- sizes -------------------------------------------------------------------------------
+    @property
+    def observation_size(self) -> int:
+        return ob.observation_size(self.config.num_slots)
+
+    @property
+    def action_size(self) -> int:
+        return sk.NUM_DOF
+
+    @property
+    def dt(self) -> float:
+        """Control period in seconds."""
+        return self.config.control_dt
+
+    # ---- layout ------------------------------------------------------------------------------
+    def _env_model(self, ids: jnp.ndarray, q: jnp.ndarray) -> mjx.Model:
+        """The model with this env's slot boxes; under vmap these fields become per-env (batched model)."""
+        m = self.mjx_model
+        if self.config.num_slots == 0:
+            return m
+        geo = slot_geometry(self.objects, ids, q)
+        size = geo.box_size.reshape(-1, 3)
+        return m.replace(
+            geom_size=m.geom_size.at[self._slot_geoms].set(size),
+            geom_pos=m.geom_pos.at[self._slot_geoms].set(geo.box_pos.reshape(-1, 3)),
+            geom_rbound=m.geom_rbound.at[self._slot_geoms].set(jnp.linalg.norm(size, axis=-1)),
+        )
+
+    def _place_mocaps(self, d: mjx.Data, ids: jnp.ndarray, q: jnp.ndarray) -> mjx.Data:
+        if self.config.num_slots == 0:
+            return d
+        geo = slot_geometry(self.objects, ids, q)
+        return d.replace(
+            mocap_pos=d.mocap_pos.at[self._slot_mocaps].set(geo.mocap_pos),
+            mocap_quat=d.mocap_quat.at[self._slot_mocaps].set(geo.mocap_quat),
+        )
+
+    def _random_layout(self, rng: jax.Array) -> tuple[jnp.ndarray, jnp.ndarray]:
+        L, r = self.config.num_slots, self.config.random_layout_radius
+        k_id, k_xy, k_yaw = jax.random.split(rng, 3)
+        ids = jax.random.randint(k_id, (L,), 0, max(self.objects.num_objects, 1))
+        if self.objects.num_objects == 0:
+            ids = jnp.full((L,), -1, jnp.int32)
+        xy = jax.random.uniform(k_xy, (L, 2), minval=-r, maxval=r)
+        yaw = jax.random.uniform(k_yaw, (L, 1), minval=-jnp.pi, maxval=jnp.pi)
+        return ids.astype(jnp.int32), jnp.concatenate([xy, yaw], axis=-1)
+
+    def set_layout(self, state: State, ids, placements) -> State:
+        """Give env(s) a new layout (ids (L,) or (N, L); placements (L, 3) or (N, L, 3)), applied immediately.
+
+        Pure and jittable; with concrete (host) arrays the values are validated first.
+        """
+        try:
+            host = (np.asarray(ids), np.asarray(placements))
+        except jax.errors.TracerArrayConversionError:
+            host = None  # traced inside jit: values were checked where they were made
+        if host is not None:
+            check_layout_values(*host, self.objects, self.config.num_slots)
+        ids = jnp.asarray(ids, jnp.int32)
+        placements = jnp.asarray(placements, jnp.float32)
+        if ids.ndim == 2:
+            return jax.vmap(self.set_layout)(state, ids, placements)
+        data = self._place_mocaps(state.data, ids, placements)
+        obs = state.obs
+        if self.config.num_slots:
+            obs = obs.at[-ob.SLOT_DIM * self.config.num_slots:].set(slot_features(ids, placements))
+        info = {**state.info, "layout_ids": ids, "layout_q": placements}
+        return state.replace(data=data, obs=obs, info=info)
+
+    # ---- reset -------------------------------------------------------------------------------
+    def reset(self, rng: jax.Array) -> State:
+        """A new episode at a random clip (and a random frame with reference state init) with the default layout."""
+        return self._reset(rng, self.default_layout_ids, self.default_layout_q)
+
+    def _reset(self, rng: jax.Array, ids: jnp.ndarray, q: jnp.ndarray) -> State:
+        rng, k_motion, k_time, k_layout = jax.random.split(rng, 4)
+        if self.config.layout_mode == "random":
+            ids, q = self._random_layout(k_layout)
+        motion_id = jax.random.randint(k_motion, (), 0, self.library.num_motions)
+        time = jnp.float32(0.0)
+        if self.config.reference_state_init:
+            time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
+        return self.reset_to(rng, motion_id, time, ids, q)
+
+    def reset_to(self, rng: jax.Array, motion_id, time_s, ids=None, placements=None) -> State:
+        """A new episode at ``time_s`` of clip ``motion_id`` (evaluation: time 0 of each clip), optional layout."""
+        ids = self.default_layout_ids if ids is None else jnp.asarray(ids, jnp.int32)
+        q = self.default_layout_q if placements is None else jnp.asarray(placements, jnp.float32)
+        motion_id = jnp.asarray(motion_id, jnp.int32)
+        time_s = jnp.asarray(time_s, jnp.float32)
+        rng, k_pos, k_joint = jax.random.split(rng, 3)
+        ref = sample_frame(self.library, motion_id, time_s)
+        qpos = ref.qpos
+        if self.config.init_pos_noise > 0:
+            a = self.config.init_pos_noise
+            qpos = qpos.at[:3].add(jax.random.uniform(k_pos, (3,), minval=-a, maxval=a))
+        if self.config.init_joint_noise > 0:
+            a = self.config.init_joint_noise
+            qpos = qpos.at[7:].add(jax.random.uniform(k_joint, (sk.NUM_DOF,), minval=-a, maxval=a))
+        qpos = qpos.at[7:].set(jnp.clip(qpos[7:], _DOF_LOW, _DOF_HIGH))
+        m = self._env_model(ids, q)
+        d = self._data0.replace(qpos=qpos, qvel=ref.qvel, ctrl=qpos[7:])
+        d = mjx.kinematics(m, self._place_mocaps(d, ids, q))  # body positions for the first observation
+        ref_next = sample_frame(self.library, motion_id, time_s + self.dt)
+        obs = ob.observation(d.qpos, d.qvel, d.xpos[_BODY], ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
+        zero = jnp.float32(0.0)
+        info = {
+            "rng": rng,
+            "motion_id": motion_id,
+            "ref_time": time_s,
+            "step": jnp.int32(0),
+            "layout_ids": ids,
+            "layout_q": q,
+            "truncation": zero,
+            "ref_frame_index": frame_index(self.library, motion_id, time_s),
+        }
+        return State(d, obs, zero, zero, {k: zero for k in METRIC_KEYS}, info)
+
+    # ---- step --------------------------------------------------------------------------------
+    def _object_contact(self, d: mjx.Data) -> jnp.ndarray:
+        """c for one physics step: any humanoid-object pair closer than ``contact_distance``."""
+        if self.config.num_slots == 0:
+            return jnp.array(False)
+        c = _contact_of(d)
+        is_obj = jnp.isin(c.geom, self._object_geoms).any(axis=-1)
+        return jnp.any(is_obj & (c.dist < self.config.contact_distance))
+
+    def step(self, state: State, action: jax.Array) -> State:
+        cfg, info = self.config, state.info
+        ids, q, motion_id = info["layout_ids"], info["layout_q"], info["motion_id"]
+        m = self._env_model(ids, q)
+        target = (_DOF_HIGH + _DOF_LOW) / 2 + (_DOF_HIGH - _DOF_LOW) / 2 * jnp.clip(action, -1.0, 1.0)
+        d = state.data.replace(ctrl=target)
+
+        def substep(_, carry):
+            d, touched = carry
+            d = mjx.step(m, d)
+            return d, touched | self._object_contact(d)
+
+        d, touched = jax.lax.fori_loop(0, cfg.substeps, substep, (d, jnp.array(False)))
+        d = mjx.kinematics(m, d)  # xpos after mjx.step lags qpos by one physics step; refresh it
+        body_pos = d.xpos[_BODY]
+
+        t = info["ref_time"] + self.dt
+        ref = sample_frame(self.library, motion_id, t)
+        reward, terms = tracking_reward(d.qpos, d.qvel, body_pos, ref.qpos, ref.qvel, ref.body_pos, cfg.reward)
+        errors = jnp.linalg.norm(body_pos[_METRIC_IDS] - ref.body_pos[_METRIC_IDS], axis=-1)
+        max_error = jnp.max(errors)
+        fell = (body_pos[_PELVIS, 2] < ref.body_pos[_PELVIS, 2] - cfg.fall_height) | (
+            body_pos[_HEAD, 2] < ref.body_pos[_HEAD, 2] - cfg.fall_height
+        )
+        steps = info["step"] + 1
+        ref_next = sample_frame(self.library, motion_id, t + self.dt)
+        obs = ob.observation(d.qpos, d.qvel, body_pos, ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
+
+        bad = ~(jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel)) & jnp.all(jnp.isfinite(obs)) & jnp.isfinite(reward))
+        terminated = (max_error > cfg.termination_distance) | fell | bad
+        out_of_reference = t + self.dt > self._durations[motion_id] + 1e-4
+        truncated = ((steps >= cfg.episode_length) | out_of_reference) & ~terminated
+        done = terminated | truncated
+        reward = jnp.where(bad, 0.0, reward)
+
+        rng, k_reset = jax.random.split(info["rng"])
+        fresh = self._reset(k_reset, ids, q)
+        pick = lambda new, old: jnp.where(done, new, old)  # noqa: E731
+        data = jax.tree_util.tree_map(pick, fresh.data, d)
+        f = lambda x: jnp.where(bad, 0.0, x).astype(jnp.float32)  # noqa: E731
+        metrics = {f"r_{k}": f(v) for k, v in terms.items()}
+        metrics.update(
+            reward=reward.astype(jnp.float32), contact=f(touched), fell=f(fell), terminated=terminated.astype(jnp.float32),
+            truncated=truncated.astype(jnp.float32), max_body_error=f(max_error), nan_resets=bad.astype(jnp.float32),
+        )
+        new_info = {
+            "rng": rng,
+            "motion_id": pick(fresh.info["motion_id"], motion_id),
+            "ref_time": pick(fresh.info["ref_time"], t),
+            "step": pick(jnp.int32(0), steps),
+            "layout_ids": pick(fresh.info["layout_ids"], ids),
+            "layout_q": pick(fresh.info["layout_q"], q),
+            "truncation": truncated.astype(jnp.float32),
+            "ref_frame_index": frame_index(self.library, motion_id, t),
+        }
+        return State(data, pick(fresh.obs, obs), reward.astype(jnp.float32), done.astype(jnp.float32), metrics, new_info)
+
+
+def contact_flag_geoms(env: TrackingEnv) -> list[str]:
+    """Names of the geoms whose contacts set the flag c_t (the slot boxes), for documentation and debugging."""
+    return [mujoco.mj_id2name(env.mj_model, mujoco.mjtObj.mjOBJ_GEOM, int(g)) for g in env.world.slot_geom_ids.reshape(-1)]
+
