@@ -35,7 +35,7 @@ def _common_checks(m, kind, height):
     # smooth: bounded linear and angular accelerations of every coordinate
     acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
     assert acc[:, :3].max() < 5.0, acc[:, :3].max()
-    assert acc[:, 3:].max() < 60.0, acc[:, 3:].max()
+    assert acc[:, 3:].max() < 35.0, acc[:, 3:].max()  # rad/s^2; a velocity kink would grow with fps
     # feet planted without sliding while in stance (on the floor or on the support top)
     soles = pc.foot_soles(q)
     stance = pc.foot_stance(soles, m.fps, (0.0, height))
@@ -69,6 +69,12 @@ def test_sit_is_physically_plausible(height, seed):
     free = ~contact
     assert np.all(stance[free].all(axis=1))
     assert pc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
+
+
+def test_sit_stays_smooth_at_a_high_frame_rate():
+    m = synthesize("sit", 0.2, 1, fps=120.0)
+    acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
+    assert acc[:, :3].max() < 5.0 and acc[:, 3:].max() < 35.0
 
 
 def test_sit_is_deterministic_and_seed_dependent():

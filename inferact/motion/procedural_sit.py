@@ -46,6 +46,11 @@ def seat_category(height: float) -> str:
     return "chair" if 0.3 <= height <= 0.55 else "stool"
 
 
+def _smooth_max(a, b, sharpness: float = 12.0):
+    """max(a, b) rounded off (softplus) so the pelvis pitch has no velocity kink where the abdomen limit engages."""
+    return b + np.logaddexp(0.0, sharpness * (a - b)) / sharpness
+
+
 def _track(t, pelvis_centre, lean, base_pitch, ankle_x, arms):
     """Pose track: torso pitch = lean; the pelvis takes PELVIS_SHARE of it on top of its base tilt."""
     T = len(t)
@@ -54,7 +59,7 @@ def _track(t, pelvis_centre, lean, base_pitch, ankle_x, arms):
     ankles = np.broadcast_to(np.array([[ankle_x, ik.ANKLE_HEIGHT]] * 2), (T, 2, 2)).copy()
     return ik.PoseTrack(
         pelvis_centre=pelvis_centre,
-        pelvis_pitch=np.maximum(base_pitch + PELVIS_SHARE * lean, lean - ABDOMEN_MAX),
+        pelvis_pitch=_smooth_max(base_pitch + PELVIS_SHARE * lean, lean - ABDOMEN_MAX),
         torso_pitch=lean,
         neck_pitch=np.clip(-0.45 * lean, NECK_RANGE[0], NECK_RANGE[1]),
         ankles=ankles,
