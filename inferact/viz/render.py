@@ -192,13 +192,15 @@ def render_motion_frames(
     frame_indices: Sequence[int] | None = None,
     label: str | None = None,
     shadows: bool = True,
+    antialias: bool = True,
 ) -> Iterator[np.ndarray]:
     """Yield RGB frames (height, width, 3) uint8 of the humanoid posed at ``qpos`` (T, 35) among the layout's objects.
 
     ``frame_indices`` selects which qpos rows to render (e.g. every other one
     for a 60 fps clip in a 30 fps video); ``fps`` is the rate of ``qpos`` rows
     and only sets the tracking camera's smoothing. Inputs are validated before
-    the GL context is created.
+    the GL context is created. ``shadows`` and ``antialias`` (4x multisampling)
+    each roughly double the frame time on a software renderer.
     """
     qpos = np.asarray(qpos, dtype=np.float64)
     if qpos.ndim != 2 or qpos.shape[1] != sk.QPOS_DIM or len(qpos) == 0:
@@ -215,6 +217,7 @@ def render_motion_frames(
 
     ensure_offscreen_gl()
     model = build_scene_model(layout, table, width, height)
+    model.vis.quality.offsamples = 4 if antialias else 0
     data = mujoco.MjData(model)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
