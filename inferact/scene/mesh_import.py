@@ -524,6 +524,17 @@ def _index_box_to_box(b: list[int], grid: VoxelGrid) -> Box:
     return Box(tuple(float(v) for v in (lo + hi) / 2), tuple(float(v) for v in (hi - lo) / 2))
 
 
+def clip_boxes(boxes: list[Box], lo: np.ndarray, hi: np.ndarray) -> list[Box]:
+    """Intersect every box with the axis-aligned bounds [lo, hi]; boxes left empty are dropped."""
+    out = []
+    for b in boxes:
+        c, h = np.array(b.center), np.array(b.half_size)
+        blo, bhi = np.maximum(c - h, lo), np.minimum(c + h, hi)
+        if np.all(bhi - blo > 1e-6):
+            out.append(Box(tuple(float(v) for v in (blo + bhi) / 2), tuple(float(v) for v in (bhi - blo) / 2)))
+    return out
+
+
 def snap_support(boxes: list[Box], rays: np.ndarray, height: float, z_start: float) -> list[Box]:
     """Make the box under the seat rays end exactly at ``height`` and trim boxes poking just above it.
 
@@ -566,7 +577,7 @@ def snap_support(boxes: list[Box], rays: np.ndarray, height: float, z_start: flo
 def _back_is_at_plus_y(verts: np.ndarray, support: float) -> bool:
     """True when most geometry well above the seat (the backrest) sits in the +y half."""
     above = verts[verts[:, 2] > support + 0.15]
-    if len(above) < 10:
+    if len(above) < 3:
         return False
     mid = (verts[:, 1].min() + verts[:, 1].max()) / 2
     return np.count_nonzero(above[:, 1] > mid) > 0.6 * len(above)
@@ -641,6 +652,8 @@ def import_mesh(
         tris = verts[faces]
         rays = -rays
 
+    # Voxels overhang the surface by up to one pitch; the proxy never extends past the mesh's own bounds.
+    mesh_lo, mesh_hi = verts.min(0), verts.max(0)
     grid = voxelize_solid(tris, pitch)
     if not grid.occupied.any():
         raise InferactError(f"mesh {path} produced no solid voxels; check it has faces and sensible units")
@@ -648,7 +661,7 @@ def import_mesh(
     for used_fill in fills:
         if used_fill == "heightfield":
             grid = VoxelGrid(heightfield_fill(grid.occupied), grid.origin, grid.pitch)
-        boxes = [_index_box_to_box(b, grid) for b in fit_boxes(grid, max_boxes)]
+        boxes = clip_boxes([_index_box_to_box(b, grid) for b in fit_boxes(grid, max_boxes)], mesh_lo, mesh_hi)
         boxes = snap_support(boxes, rays, support_mesh, SUPPORT_MAX_HEIGHT)
         iou = voxel_iou(grid.occupied, boxes_occupancy(tuple(boxes), grid))
         if iou >= AUTO_FILL_MIN_IOU:
