@@ -291,7 +291,7 @@ def downward_hits(triangles: np.ndarray, points_xy: np.ndarray, z_start: float) 
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
     det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
     ok = np.abs(det) > 1e-14
-    a, b, c, det = a[ok], b[:, :][ok], c[ok], det[ok]
+    a, b, c, det = a[ok], b[ok], c[ok], det[ok]
     for start in range(0, len(a), 4096):
         sl = slice(start, start + 4096)
         dx = pts[:, None, 0] - a[None, sl, 0]
