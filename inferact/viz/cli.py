@@ -54,7 +54,7 @@ def _preview(args) -> int:
         raise InferactError(f"layout file {args.layout} does not exist; pass a JSON written by 'inferact objects' tools or omit --layout")
     from inferact.motion.load import load_motion
 
-    motion = load_motion(args.motion, fps=args.fps)
+    motion = load_motion(args.motion, fps=args.fps, start=args.start, end=args.end, crop=args.crop)
     if args.layout is not None:
         from inferact.scene.catalogue import builtin_objects
         from inferact.scene.layout_io import load_layout
@@ -84,5 +84,8 @@ def register(subparsers) -> None:
     preview.add_argument("--motion", type=Path, required=True, help="motion file (.npy ASE clip or .npz)")
     preview.add_argument("--layout", type=Path, default=None, help="layout JSON (objects from the built-in catalogue)")
     preview.add_argument("--fps", type=float, default=30.0, help="resample the motion to this rate when loading (default 30)")
+    preview.add_argument("--start", type=float, default=None, help="crop: first second to keep")
+    preview.add_argument("--end", type=float, default=None, help="crop: last second to keep")
+    preview.add_argument("--crop", choices=("auto",), default=None, help="auto: keep the detected sit/lie interaction window")
     _add_render_options(preview)
     preview.set_defaults(func=_preview)

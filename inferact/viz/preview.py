@@ -154,7 +154,8 @@ def run_preview(
     frames = render_motion_frames(motion.qpos, layout, table, config.width, config.height, config.camera,
                                   fps=motion.fps, frame_indices=indices, shadows=config.shadows,
                                   antialias=config.antialias)
-    count = write_h264(video, tqdm(frames, total=len(indices), desc="render", unit="frame", disable=not progress), fps)
+    count = write_h264(video, tqdm(frames, total=len(indices), desc="render", unit="frame",
+                                           mininterval=0.5, disable=not progress), fps)
     recording = write_preview_recording(run_dir / "recording.rrd", motion, layout, table, contact_labels(motion),
                                         video_path=video if config.embed_video else None, video_frame_indices=indices)
     finish_meta(run_dir, wall_s=round(time.perf_counter() - started, 2), outputs=["video.mp4", "recording.rrd"])
