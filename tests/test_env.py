@@ -1,0 +1,138 @@
+"""The MJX tracking env on CPU: jit + shapes, contact flag, NaN-safe resets, truncation, validation.
+
+One env, two jitted programs (vmapped reset and step over 2 envs), shared by all tests.
+"""
+
+from types import SimpleNamespace
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from inferact.character import skeleton as sk
+from inferact.errors import InferactError
+from inferact.motion.derive import motion_from_qpos
+from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
+from inferact.sim.config import EnvConfig
+from inferact.sim.env import METRIC_KEYS, TrackingEnv
+from inferact.sim.observation import observation_size
+
+SEAT_TOP = 0.405
+FACING_X = -np.pi / 2  # the object's front (+y) turned to face +x, where the humanoid looks
+CONFIG = EnvConfig(
+    episode_length=6,
+    # no box-box pairs (feet) in the test model: they are the slowest collision function to compile on CPU
+    object_contact_geoms=("pelvis", "upper_waist", "torso", "right_thigh", "left_thigh", "right_shin", "left_shin"),
+)
+
+
+def seat_object() -> ObjectSpec:
+    """A hand-made chair: a seat block with its top at 0.405 m and a backrest behind it (-y)."""
+    return ObjectSpec(
+        "test_chair", "chair",
+        (Box((0.0, 0.0, SEAT_TOP / 2), (0.25, 0.25, SEAT_TOP / 2)), Box((0.0, -0.22, 0.65), (0.22, 0.03, 0.25))),
+        support_height=SEAT_TOP,
+    )
+
+
+def sitting_clip(frames: int = 90):
+    """A still seated pose: hips flexed 90 deg, knees 90 deg, thighs resting on the seat, feet on the floor."""
+    q = np.zeros(sk.QPOS_DIM)
+    q[3] = 1.0
+    for side in ("right", "left"):
+        q[7 + sk.DOF_NAMES.index(f"{side}_hip_y")] = -np.pi / 2
+        q[7 + sk.DOF_NAMES.index(f"{side}_knee")] = np.pi / 2
+    q[2] = SEAT_TOP + 0.055  # thigh capsule radius
+    return motion_from_qpos("sit", 30.0, np.repeat(q[None], frames, 0))
+
+
+@pytest.fixture(scope="module")
+def env():
+    layout = Layout((Slot("test_chair", Placement(0.0, 0.0, FACING_X)),))
+    return TrackingEnv([sitting_clip()], [seat_object()], layout, CONFIG)
+
+
+@pytest.fixture(scope="module")
+def fns(env):
+    return jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
+
+
+@pytest.fixture(scope="module")
+def start(env, fns):
+    return fns[0](jax.random.split(jax.random.PRNGKey(0), 2))
+
+
+def _hold_pose_action(env, n=2):
+    target = np.asarray(env.library.qpos[0, 7:])
+    return jnp.asarray(np.repeat(sk.target_to_action(target)[None], n, 0), jnp.float32)
+
+
+def test_reset_and_step_shapes(env, fns, start):
+    assert env.observation_size == observation_size(1) == 256 and env.action_size == 28
+    assert start.obs.shape == (2, 256) and np.all(np.isfinite(np.asarray(start.obs)))
+    assert start.info["layout_ids"].shape == (2, 1) and start.info["layout_q"].shape == (2, 1, 3)
+    assert set(start.metrics) == set(METRIC_KEYS)
+    t = np.asarray(start.info["ref_time"])
+    assert np.all((t >= 0) & (t <= float(env.library.duration[0]))) and len(set(t.tolist())) == 2  # random start frames
+    s = fns[1](start, _hold_pose_action(env))
+    assert s.obs.shape == (2, 256) and s.reward.shape == (2,) and s.done.shape == (2,)
+    for leaf in (s.obs, s.reward, *s.metrics.values()):
+        assert np.all(np.isfinite(np.asarray(leaf)))
+    r = np.asarray(s.reward)
+    assert np.all((r > 0.3) & (r <= 0.95 + 1e-6))  # holding the reference pose tracks it well
+    assert set(s.metrics) == set(METRIC_KEYS) and set(s.info) == set(start.info)
+    np.testing.assert_array_equal(np.asarray(s.obs[:, -4:]), np.asarray(start.obs[:, -4:]))  # slot block: id, x, y, yaw
+    np.testing.assert_allclose(np.asarray(s.obs[0, -4:]), [0.0, 0.0, 0.0, FACING_X], atol=1e-6)
+
+
+def test_contact_flag_seated_vs_apart(env, fns, start):
+    state = env.set_layout(start, np.zeros((2, 1), np.int32), np.array([[[0.0, 0.0, FACING_X]], [[3.0, 0.0, FACING_X]]]))
+    np.testing.assert_allclose(np.asarray(state.obs[1, -3:]), [3.0, 0.0, FACING_X], atol=1e-6)
+    s = fns[1](state, _hold_pose_action(env))
+    np.testing.assert_array_equal(np.asarray(s.metrics["contact"]), [1.0, 0.0])
+
+
+def test_nan_in_one_env_resets_only_that_env(env, fns, start):
+    clean = fns[1](start, _hold_pose_action(env))
+    data = start.data.replace(qpos=start.data.qpos.at[1, 10].set(jnp.nan))
+    s = fns[1](start.replace(data=data), _hold_pose_action(env))
+    np.testing.assert_array_equal(np.asarray(s.metrics["nan_resets"]), [0.0, 1.0])
+    assert np.all(np.isfinite(np.asarray(s.obs))) and np.all(np.isfinite(np.asarray(s.data.qpos)))
+    assert float(s.reward[1]) == 0.0 and float(s.done[1]) == 1.0 and int(s.info["step"][1]) == 0
+    np.testing.assert_allclose(np.asarray(s.obs[0]), np.asarray(clean.obs[0]), atol=1e-5)
+    assert float(s.reward[0]) == pytest.approx(float(clean.reward[0]), abs=1e-5)
+
+
+def test_time_limit_truncates_and_auto_resets(env, fns, start):
+    info = {**start.info, "ref_time": jnp.zeros(2), "step": jnp.zeros(2, jnp.int32)}
+    s = start.replace(info=info)
+    action = _hold_pose_action(env)
+    for i in range(CONFIG.episode_length):
+        s = fns[1](s, action)
+        if i < CONFIG.episode_length - 1:
+            assert np.all(np.asarray(s.done) == 0.0), f"ended early at step {i}: {s.metrics}"
+    np.testing.assert_array_equal(np.asarray(s.done), [1.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(s.info["truncation"]), [1.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(s.info["step"]), [0, 0])
+    np.testing.assert_array_equal(np.asarray(s.info["ref_frame_index"]), [6, 6])  # the step that ended: 6 frames in
+
+
+def test_bad_layouts_and_motions_fail_before_compiling(env):
+    chair, clip = [seat_object()], [sitting_clip(4)]
+    cases = [
+        (Layout((Slot("sofa_that_does_not_exist"),)), "unknown object"),
+        (Layout((Slot("test_chair", Placement(float("nan"), 0.0, 0.0)),)), "not finite"),
+        (Layout((Slot("test_chair"), Slot("test_chair"))), "raise num_slots"),
+    ]
+    for layout, message in cases:
+        with pytest.raises(InferactError, match=message):
+            TrackingEnv(clip, chair, layout, CONFIG)
+    bad = SimpleNamespace(name="bad", fps=30.0, qpos=np.zeros((4, 36)), qvel=np.zeros((4, 34)),
+                          body_pos=np.zeros((4, 15, 3)), contact=np.zeros(4, bool))
+    with pytest.raises(InferactError, match="does not fit"):
+        TrackingEnv([bad], chair, None, CONFIG)
+    with pytest.raises(InferactError, match="ids must be in"):
+        env.set_layout(None, np.array([5]), np.zeros((1, 3)))
+    with pytest.raises(InferactError, match="unknown env config key"):
+        CONFIG.override(num_slot=2)
