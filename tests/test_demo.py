@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +21,8 @@ from inferact.viz.preview import PreviewConfig, layout_from_ground_truth, run_de
 from inferact.viz.video import probe_video
 
 RERUN = Path(sys.executable).with_name("rerun")
+if not RERUN.exists():  # an interpreter outside the venv: use the rerun on PATH
+    RERUN = Path(shutil.which("rerun") or "rerun")
 SMALL = PreviewConfig(width=96, height=64, shadows=False, antialias=False)
 
 

@@ -1,5 +1,6 @@
 """Rerun recordings: capsule convention, entities and row counts, and `rerun rrd verify`."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +17,8 @@ from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
 from inferact.viz.recording import capsule_to_rerun, write_preview_recording
 
 RERUN = Path(sys.executable).with_name("rerun")
+if not RERUN.exists():  # an interpreter outside the venv: use the rerun on PATH
+    RERUN = Path(shutil.which("rerun") or "rerun")
 
 
 def rrd_verify(path):

@@ -54,7 +54,7 @@ def test_h264_rejects_bad_input(tmp_path):
 
 def test_render_shows_character_and_object():
     layout = Layout((Slot("crate", Placement(0.0, 1.2, 0.0)),))
-    frames = list(render_motion_frames(_standing_qpos(), layout, [CRATE], width=96, height=64, shadows=False))
+    frames = list(render_motion_frames(_standing_qpos(), layout, [CRATE], width=96, height=64, shadows=False, antialias=False))
     assert len(frames) == 6 and frames[0].shape == (64, 96, 3) and frames[0].dtype == np.uint8
     f = frames[0].astype(int)
     blue_object = (f[..., 2] > f[..., 0] + 40).sum()  # the crate's slot colour is blue-grey, floor and sky are not
