@@ -11,6 +11,15 @@ episode, while ``reward``, ``done``, ``metrics``, ``info['truncation']`` and
 non-finite qpos, qvel, obs or reward) gets reward 0, is reset and is counted in
 ``metrics['nan_resets']``; NaN never reaches obs or reward because the reset
 state is selected, not mixed in.
+
+Timing: ``info['ref_time']`` is the reference time the current simulated state is
+scored against; the observation's reference block s^R is the *next* frame
+(``ref_time + dt``), the target the next action is rewarded for reaching.
+Per-step ``metrics``: the six reward terms (``r_*``), ``reward``, ``contact`` (c_t:
+any humanoid-object pair within ``contact_distance`` in any physics substep),
+``fell``, ``terminated``, ``truncated``, ``max_body_error`` (max over hands, feet,
+head, pelvis, metres; the success test is max over an episode < 0.3 m) and
+``nan_resets``.
 """
 
 from __future__ import annotations
