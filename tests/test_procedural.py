@@ -71,26 +71,78 @@ def test_sit_is_physically_plausible(height, seed):
     assert pc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
 
 
-def test_sit_stays_smooth_at_a_high_frame_rate():
-    m = synthesize("sit", 0.2, 1, fps=120.0)
+@pytest.mark.parametrize("kind", ["sit", "lie"])
+def test_smooth_at_a_high_frame_rate(kind):
+    m = synthesize(kind, 0.2, 1, fps=120.0)
     acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
     assert acc[:, :3].max() < 5.0 and acc[:, 3:].max() < 35.0
 
 
-def test_sit_is_deterministic_and_seed_dependent():
-    a, b, c = synthesize("sit", 0.45, 5), synthesize("sit", 0.45, 5), synthesize("sit", 0.45, 6)
+@pytest.mark.parametrize("kind", ["sit", "lie"])
+def test_deterministic_and_seed_dependent(kind):
+    a, b, c = synthesize(kind, 0.45, 5), synthesize(kind, 0.45, 5), synthesize(kind, 0.45, 6)
     np.testing.assert_array_equal(a.qpos, b.qpos)
     assert a.layout == b.layout
     assert (a.layout[0].x, a.layout[0].yaw) != (c.layout[0].x, c.layout[0].yaw)
     assert np.hypot(a.layout[0].x, a.layout[0].y) < 3.0
 
 
-def test_sit_is_fast_enough():
+@pytest.mark.parametrize("kind", ["sit", "lie"])
+def test_fast_enough(kind):
     import time
 
     t0 = time.perf_counter()
-    synthesize("sit", 0.5, 11)
+    synthesize(kind, 0.5, 11)
     assert time.perf_counter() - t0 < 2.0
+
+
+@pytest.mark.parametrize("height,seed", [(0.15, 0), (0.45, 1), (0.8, 2)])
+def test_lie_is_physically_plausible(height, seed):
+    m = synthesize("lie", height, seed)
+    assert m.name == f"lie_h{height:.2f}_s{seed}"
+    assert 12.0 <= m.duration <= 16.0
+    soles, stance = _common_checks(m, "lie", height)
+    obj, contact = m.layout[0], m.contact_gt
+    assert obj.category == "bed"
+    np.testing.assert_allclose(obj.size, (2.0, 0.9, height))
+    # the pelvis sphere rests on the bed top whenever it is in contact, and is above it otherwise
+    low = pc.geom_lowest_z(m.qpos, "pelvis")
+    assert np.abs(low[contact] - height).max() <= TOL
+    assert low[~contact].min() >= height - 1e-6
+    # lying still in the middle (about 3 s): pelvis, waist, chest and head all rest on the top,
+    # the body static, inside the footprint and along the bed's long axis (object x)
+    t = np.arange(m.num_frames) / m.fps
+    lying = np.abs(t - t[-1] / 2) <= 1.2
+    assert contact[lying].all()
+    for geom in ("pelvis", "upper_waist", "torso", "head"):
+        assert np.abs(pc.geom_lowest_z(m.qpos[lying], geom) - height).max() <= TOL, geom
+    assert np.abs(m.qvel[lying]).max() < 1e-6
+    pts, _, owner = pc.geom_samples(m.qpos[lying])
+    trunk = np.stack([pts[:, owner == sk.GEOM_NAMES.index(g)][:, 0] for g in ("pelvis", "torso", "head")], 1)
+    local = _box_local(trunk, obj)
+    w, d, _ = obj.size
+    assert np.all(np.abs(local[..., 0]) < w / 2 - 0.1) and np.all(np.abs(local[..., 1]) < d / 2 - 0.1)
+    axis = local[:, 2] - local[:, 0]  # pelvis -> head
+    assert np.all(np.abs(axis[:, 0]) / np.linalg.norm(axis, axis=1) > 0.99)
+    # standing and lowering: balanced over both planted feet
+    free = ~contact
+    assert np.all(stance[free].all(axis=1))
+    assert pc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
+
+
+def test_lying_trunk_spheres_touch_one_plane():
+    from inferact.motion.procedural_lie import WAIST_GAP, lying_trunk
+
+    pelvis, torso, neck = lying_trunk()
+    assert -np.pi / 2 - 0.2 < pelvis < -np.pi / 2 and -np.pi / 2 < torso < 0
+    assert sk.DOF_LOW[ik.DOF["neck_y"]] < neck < sk.DOF_HIGH[ik.DOF["neck_y"]]
+    track = ik.PoseTrack(np.array([[0.0, 0.0, 0.5]]), np.array([pelvis]), np.array([torso]), np.array([neck]),
+                         np.array([[[0.6, 0.5], [0.6, 0.5]]]), np.zeros((1, 2)), np.zeros((1, 8)))
+    q = ik.assemble_qpos(track, 0.3, np.zeros(2))
+    lows = {g: pc.geom_lowest_z(q, g)[0] for g in ("pelvis", "upper_waist", "torso", "head")}
+    for g in ("torso", "head"):
+        assert lows[g] == pytest.approx(lows["pelvis"], abs=1e-9)
+    assert lows["upper_waist"] == pytest.approx(lows["pelvis"] + WAIST_GAP, abs=1e-9)
 
 
 def test_planar_leg_ik_matches_forward_kinematics():
@@ -131,7 +183,6 @@ def test_planar_leg_ik_matches_forward_kinematics():
         (dict(kind="sit", height=0.4, fps=0), "fps must be > 0"),
         (dict(kind="sit", height=0.4, fps=-30), "fps must be > 0"),
         (dict(kind="sit", height="tall"), "must be numbers"),
-        (dict(kind="lie", height=0.18), "not implemented yet"),
         (dict(kind="vault", height=0.4), "not implemented yet"),
     ],
 )

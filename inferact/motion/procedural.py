@@ -6,7 +6,7 @@ generated in a heading frame (see :mod:`inferact.motion.ik`) by a module of
 its own, then yawed and moved to a seed-dependent place; the motion carries
 its support object in ``layout`` and per-frame ``contact_gt`` labels.
 
-Status: "sit" is generated; "lie" and "vault" are validated but raise
+Status: "sit" and "lie" are generated; "vault" is validated but raises
 InferactError (not implemented yet).
 
 Category rule for seats (:func:`inferact.motion.procedural_sit.seat_category`):
@@ -28,13 +28,17 @@ HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.2, 0.6)}
 PLACEMENT_RADIUS = 2.0  # object centre within this square half-width of the origin
 
 
-IMPLEMENTED = ("sit",)
-"""Kinds with a generator; "lie" and "vault" are specified (HEIGHT_RANGES) but not generated yet."""
+IMPLEMENTED = ("sit", "lie")
+"""Kinds with a generator (each kind of HEIGHT_RANGES not listed here raises InferactError)."""
 
 
 def _generator(kind: str):
     if kind not in IMPLEMENTED:
         raise InferactError(f"procedural motion {kind!r} is not implemented yet (available: {', '.join(IMPLEMENTED)}); use kind 'sit' or load a clip")
+    if kind == "lie":
+        from inferact.motion.procedural_lie import lie_motion
+
+        return lie_motion
     from inferact.motion.procedural_sit import sit_motion
 
     return sit_motion
