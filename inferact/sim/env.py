@@ -7,7 +7,7 @@ per-env box sizes/positions (see :mod:`inferact.sim.slots`), and the MJX state.
 ``step`` auto-resets: after a done step, ``obs``/``data`` and the episode fields of
 ``info`` (``motion_id``, ``ref_time``, ``step``, layout) belong to the next
 episode, while ``reward``, ``done``, ``metrics``, ``info['truncation']`` and
-``info['ref_frame_index']`` describe the step that ended. A blown-up env (any
+``info['ref_frame_index']``/``info['scored_motion_id']`` describe the step that ended. A blown-up env (any
 non-finite qpos, qvel, obs or reward) gets reward 0, is reset and is counted in
 ``metrics['nan_resets']``; NaN never reaches obs or reward because the reset
 state is selected, not mixed in.
@@ -227,6 +227,7 @@ class TrackingEnv:
             "layout_q": q,
             "truncation": zero,
             "ref_frame_index": frame_index(self.library, motion_id, time_s),
+            "scored_motion_id": motion_id,
         }
         return State(d, obs, zero, zero, {k: zero for k in METRIC_KEYS}, info)
 
@@ -293,6 +294,7 @@ class TrackingEnv:
             "layout_q": pick(fresh.info["layout_q"], q),
             "truncation": truncated.astype(jnp.float32),
             "ref_frame_index": frame_index(self.library, motion_id, t),
+            "scored_motion_id": motion_id,
         }
         return State(data, pick(fresh.obs, obs), reward.astype(jnp.float32), done.astype(jnp.float32), metrics, new_info)
 
