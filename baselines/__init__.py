@@ -1,0 +1,1 @@
+"""Baselines compared against INFERACT in Table 1 (SUMMON and SUMMON-in-physics)."""

@@ -1,0 +1,251 @@
+"""SUMMON end to end on one motion: contact clusters -> one placed object per cluster -> scores."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from baselines.summon.body_geometry import BodyPoints, posed_body_points
+from baselines.summon.contacts import ContactConfig, cluster_contacts, contact_points, voxel_downsample
+from baselines.summon.noncollision import SUCCESS_THRESHOLD, kinematic_success, non_collision_per_frame
+from baselines.summon.placement import PlacementConfig, fit_cluster, search_span
+from baselines.summon.sdf import body_primitives, body_sdf_grid, keyframes, select_frames
+from inferact.errors import InferactError
+from inferact.motion.motion import Motion
+from inferact.scene.types import Box, ObjectSpec, Placement
+
+STATUS_OK, STATUS_NO_CONTACT = "ok", "no_contact"
+
+
+@dataclass(frozen=True)
+class SummonConfig:
+    """Every setting of the kinematic SUMMON baseline."""
+
+    body_spacing: float = 0.03
+    """Spacing (metres) of the surface points sampled on the humanoid's geoms."""
+    contact: ContactConfig = field(default_factory=ContactConfig)
+    """Contact-point gathering and clustering."""
+    placement: PlacementConfig = field(default_factory=PlacementConfig)
+    """Grid search and Adam refinement."""
+    sdf_voxel: float = 0.04
+    """Voxel size (metres) of the merged-body SDF grid around each cluster."""
+    sdf_truncation: float = 0.2
+    """SDF values are clipped here; frames whose body is farther from the grid are skipped."""
+    keyframe_motion: float = 0.02
+    """A frame enters the merged body only when some body moved this far (m) since the last one kept."""
+    success_threshold: float = SUCCESS_THRESHOLD
+    """Kinematic success: non-collision score at least this."""
+
+
+@dataclass
+class ClusterPlacement:
+    """The winning object for one contact cluster."""
+
+    cluster: int
+    num_points: int
+    centroid: list[float]
+    object: str
+    category: str
+    x: float
+    y: float
+    yaw: float
+    loss: float
+    contact_loss: float
+    penetration_loss: float
+    grid_loss: float
+    candidates: list[dict]
+    """Every candidate's refined loss, best first: [{"object", "loss"}]."""
+
+
+@dataclass
+class SummonResult:
+    """What ``run_summon`` found for one motion."""
+
+    motion: str
+    status: str
+    """``ok`` or ``no_contact`` (no contact frames or no contact cluster: nothing is placed)."""
+    message: str
+    category: str | None
+    clusters: list[ClusterPlacement]
+    non_collision: float | None
+    """Mean non-collision score over frames (Zhang et al. 2020); None when nothing was placed."""
+    success: bool | None
+    """Non-collision at least the threshold; None when nothing was placed (no scene to judge)."""
+    placement_error: list[dict] | None
+    """Per ground-truth object: the nearest placed object and its xy / yaw errors; None without ground truth."""
+    timings: dict[str, float]
+    contact_points: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
+    """Downsampled contact points that entered the clusters (for the render)."""
+    non_collision_per_frame: np.ndarray | None = field(repr=False, default=None)
+
+    def layout_json(self) -> dict:
+        return {"slots": [{"object": c.object, "x": c.x, "y": c.y, "yaw": c.yaw} for c in self.clusters]}
+
+    def to_json(self) -> dict:
+        return {
+            "motion": self.motion,
+            "method": "summon",
+            "status": self.status,
+            "message": self.message,
+            "category": self.category,
+            "clusters": [asdict(c) for c in self.clusters],
+            "object": self.clusters[0].object if self.clusters else None,
+            "placement": [self.clusters[0].x, self.clusters[0].y, self.clusters[0].yaw] if self.clusters else None,
+            "non_collision": self.non_collision,
+            "success": self.success,
+            "placement_error": self.placement_error,
+            "timings": self.timings,
+        }
+
+    def placed(self, objects: list[ObjectSpec]) -> list[tuple[ObjectSpec, Placement]]:
+        by_name = {o.name: o for o in objects}
+        return [(by_name[c.object], Placement(c.x, c.y, c.yaw)) for c in self.clusters]
+
+
+def candidate_objects(objects: list[ObjectSpec], category: str | None) -> list[ObjectSpec]:
+    """The objects SUMMON may place: those of ``category`` when given, else all."""
+    if not objects:
+        raise InferactError("no candidate objects given; pass --objects builtin or a folder of imported objects")
+    if category is None:
+        return list(objects)
+    chosen = [o for o in objects if o.category == category]
+    if not chosen:
+        have = sorted({o.category for o in objects})
+        raise InferactError(f"no object of category {category!r} among the candidates; choose one of {', '.join(have)}")
+    return chosen
+
+
+def _same_boxes(a: np.ndarray, b: np.ndarray, tol: float = 1e-3) -> bool:
+    """Whether two box sets (B, 6: centre, half size) are equal up to order."""
+    used = np.zeros(len(b), bool)
+    for row in a:
+        hit = np.flatnonzero(~used & np.all(np.abs(b - row) < tol, axis=1))
+        if not len(hit):
+            return False
+        used[hit[0]] = True
+    return True
+
+
+def yaw_symmetry(boxes: list[Box] | tuple[Box, ...]) -> float:
+    """Smallest yaw (radians: pi/2, pi or 2 pi) that maps the box union onto itself about the origin."""
+    arr = np.array([[*b.center, *b.half_size] for b in boxes], float)
+    quarter = arr[:, [1, 0, 2, 4, 3, 5]] * np.array([-1, 1, 1, 1, 1, 1])  # (x, y) -> (-y, x), swap half x / y
+    half_turn = arr * np.array([-1, -1, 1, 1, 1, 1])
+    if _same_boxes(quarter, arr):
+        return np.pi / 2
+    if _same_boxes(half_turn, arr):
+        return np.pi
+    return 2 * np.pi
+
+
+def _yaw_error(a: float, b: float, period: float) -> float:
+    d = (a - b) % period
+    return float(min(d, period - d))
+
+
+def placement_errors(motion: Motion, clusters: list[ClusterPlacement], objects: list[ObjectSpec]) -> list[dict] | None:
+    """Compare placed origins with the ground-truth layout (xy distance; yaw modulo both objects' symmetry).
+
+    A ground-truth object is a plain support box (``GroundTruthObject.size``), so its own yaw is
+    only defined modulo pi (pi/2 when its footprint is square).
+    """
+    if not motion.layout:
+        return None
+    by_name = {o.name: o for o in objects}
+    out = []
+    for gi, gt in enumerate(motion.layout):
+        if not clusters:
+            out.append({"gt": gi, "object": None, "position_error": None, "yaw_error_deg": None})
+            continue
+        dist = [np.hypot(c.x - gt.x, c.y - gt.y) for c in clusters]
+        c = clusters[int(np.argmin(dist))]
+        gt_period = np.pi / 2 if abs(gt.size[0] - gt.size[1]) < 1e-3 else np.pi
+        period = min(gt_period, yaw_symmetry(by_name[c.object].boxes))
+        out.append({
+            "gt": gi, "gt_category": gt.category, "object": c.object, "position_error": float(min(dist)),
+            "yaw_error_deg": float(np.rad2deg(_yaw_error(c.yaw, gt.yaw, period))), "yaw_period_deg": float(np.rad2deg(period)),
+        })
+    return out
+
+
+def _sdf_region(centroid: np.ndarray, specs: list[ObjectSpec], config: SummonConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Grid box covering every object at every pose the search can reach (grid span + Adam drift)."""
+    reach = max(search_span(s, config.placement) + float(np.linalg.norm(np.abs(np.stack(s.bounds)).max(0)[:2])) for s in specs)
+    reach += config.placement.lr * config.placement.steps + config.sdf_voxel
+    top = max(float(s.bounds[1][2]) for s in specs) + config.sdf_voxel
+    lo = np.array([centroid[0] - reach, centroid[1] - reach, -config.sdf_voxel])
+    # round the node count up to a multiple of 8 per axis: fewer distinct shapes to compile
+    n = np.ceil((np.array([2 * reach, 2 * reach, top + config.sdf_voxel]) / config.sdf_voxel) / 8) * 8
+    return lo, lo + n * config.sdf_voxel
+
+
+def run_summon(
+    motion: Motion,
+    objects: list[ObjectSpec],
+    category: str | None = None,
+    contacts=None,
+    config: SummonConfig = SummonConfig(),
+) -> SummonResult:
+    """Place one object per contact cluster of ``motion`` and score the scene.
+
+    ``contacts``: any object with ``frames`` (T,) and ``parts`` (T, 15) bool arrays; the
+    kinematic estimate ``inferact.motion.contact.estimate_contacts(motion)`` when None.
+    """
+    specs = candidate_objects(objects, category)
+    if contacts is None:
+        try:
+            from inferact.motion.contact import estimate_contacts
+        except ImportError as exc:
+            raise InferactError("the kinematic contact estimate (inferact.motion.contact) is not available; pass contacts explicitly") from exc
+        contacts = estimate_contacts(motion)
+    timings, t0 = {}, time.perf_counter()
+
+    from inferact.character.kinematics import geom_poses
+
+    geom_pos, geom_mat = geom_poses(motion.qpos)
+    body: BodyPoints = posed_body_points(geom_pos, geom_mat, config.body_spacing)
+    timings["body_points_s"] = time.perf_counter() - t0
+
+    t = time.perf_counter()
+    pooled = contact_points(body, contacts.frames, contacts.parts, config.contact)
+    down = voxel_downsample(pooled, config.contact.voxel)
+    clusters = cluster_contacts(down, config.contact)
+    timings["contacts_s"] = time.perf_counter() - t
+    if not clusters:
+        why = "no contact frames" if not np.any(contacts.frames) else f"{len(down)} contact points formed no cluster"
+        timings["total_s"] = time.perf_counter() - t0
+        return SummonResult(
+            motion.name, STATUS_NO_CONTACT, f"no contact found in motion {motion.name!r} ({why}); nothing placed",
+            category, [], None, None, placement_errors(motion, [], specs), timings, down,
+        )
+
+    prims = select_frames(body_primitives(geom_pos, geom_mat), keyframes(motion.body_pos, config.keyframe_motion))
+    placements, t_sdf, t_fit = [], 0.0, 0.0
+    for ci, pts in enumerate(clusters):
+        t = time.perf_counter()
+        lo, hi = _sdf_region(pts.mean(0), specs, config)
+        grid = body_sdf_grid(prims, lo, hi, config.sdf_voxel, config.sdf_truncation)
+        t_sdf += time.perf_counter() - t
+        t = time.perf_counter()
+        fits = sorted(fit_cluster(pts, grid, specs, config.placement), key=lambda f: f.loss)
+        t_fit += time.perf_counter() - t
+        best = fits[0]
+        spec = next(s for s in specs if s.name == best.object)
+        placements.append(ClusterPlacement(
+            ci, len(pts), pts.mean(0).tolist(), best.object, spec.category, best.x, best.y, best.yaw, best.loss,
+            best.contact_loss, best.penetration_loss, best.grid_loss, [{"object": f.object, "loss": f.loss} for f in fits],
+        ))
+    timings["sdf_s"], timings["placement_s"] = t_sdf, t_fit
+
+    by_name = {o.name: o for o in specs}
+    placed = [(by_name[c.object], Placement(c.x, c.y, c.yaw)) for c in placements]
+    per_frame = non_collision_per_frame(body.points, body.on_surface, placed)
+    score = float(per_frame.mean())
+    timings["total_s"] = time.perf_counter() - t0
+    return SummonResult(
+        motion.name, STATUS_OK, f"placed {len(placements)} object(s)", category, placements, score,
+        kinematic_success(score, config.success_threshold), placement_errors(motion, placements, specs), timings,
+        np.concatenate(clusters), per_frame,
+    )
