@@ -34,15 +34,21 @@ def init_normalizer(dim: int) -> NormalizerState:
 
 
 def update_normalizer(state: NormalizerState, batch: jax.Array) -> NormalizerState:
-    """Merge a batch of shape (..., D) (all leading axes are samples)."""
+    """Merge a batch of shape (..., D) (all leading axes are samples).
+
+    Rows with any non-finite value are left out, so one blown-up env cannot
+    poison the statistics for the rest of training.
+    """
     x = jnp.reshape(batch, (-1, state.mean.shape[-1])).astype(jnp.float32)
-    n = jnp.asarray(x.shape[0], jnp.float32)
-    batch_mean = jnp.mean(x, axis=0)
-    batch_m2 = jnp.sum(jnp.square(x - batch_mean), axis=0)
+    w = jnp.all(jnp.isfinite(x), axis=-1).astype(jnp.float32)[:, None]
+    x = jnp.where(w > 0, x, 0.0)
+    n = jnp.sum(w[:, 0])
+    batch_mean = jnp.sum(w * x, axis=0) / jnp.maximum(n, 1.0)
+    batch_m2 = jnp.sum(w * jnp.square(x - batch_mean), axis=0)
     total = state.count + n
     delta = batch_mean - state.mean
-    mean = state.mean + delta * (n / total)
-    m2 = state.m2 + batch_m2 + jnp.square(delta) * (state.count * n / total)
+    mean = state.mean + delta * (n / jnp.maximum(total, 1.0))
+    m2 = state.m2 + batch_m2 + jnp.square(delta) * (state.count * n / jnp.maximum(total, 1.0))
     return NormalizerState(count=total, mean=mean, m2=m2)
 
 

@@ -139,7 +139,7 @@ def compute_gae(reward: jax.Array, values: jax.Array, bootstrap_value: jax.Array
 
 
 def _clip_by_norm(grads: Any, max_norm: float) -> tuple[Any, jax.Array]:
-    norm = optax.global_norm(grads)
+    norm = jnp.sqrt(sum(jnp.sum(jnp.square(g)) for g in jax.tree_util.tree_leaves(grads)))
     scale = jnp.minimum(1.0, max_norm / jnp.maximum(norm, 1e-12))
     return jax.tree_util.tree_map(lambda g: g * scale, grads), norm
 

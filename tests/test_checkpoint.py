@@ -1,0 +1,79 @@
+"""Checkpoints: resume gives the same next updates bit-for-bit; keep-k; mismatches are one-line errors."""
+
+import json
+import shutil
+
+import jax
+import numpy as np
+import pytest
+
+from inferact.errors import InferactError
+from inferact.rl import checkpoint as ckpt
+from inferact.rl.config import smoke_config
+from inferact.rl.networks import make_ppo_networks
+from inferact.rl.ppo import init_train_state, train
+from inferact.rl.toy_env import PointMassEnv
+
+ENV = PointMassEnv(mode="moving", num_slots=1, episode_length=20)
+
+
+def _config(**changes):
+    base = smoke_config(num_envs=16, unroll_length=8, num_minibatches=2, update_epochs=2,
+                        num_timesteps=16 * 8 * 4, checkpoint_interval=2, keep_checkpoints=5, log_interval=1,
+                        network=ENV.network_config(hidden_sizes=(16,), embed_dim=4, action_std=0.3))
+    return base.replace(**changes)
+
+
+def _leaves(ts):
+    return [np.asarray(x) for x in jax.tree_util.tree_leaves(jax.device_get(ts))]
+
+
+def test_resume_gives_the_same_next_updates_bit_for_bit(tmp_path):
+    cfg = _config()
+    full = train(ENV, cfg, checkpoint_dir=tmp_path / "full")
+    saved = ckpt.list_checkpoints(tmp_path / "full")
+    assert [p.name for p in saved] == ["ckpt_0000000002", "ckpt_0000000004"]
+    assert json.loads((saved[0] / "config.json").read_text())["num_envs"] == 16
+    assert ckpt.read_checkpoint_config(saved[0]) == cfg
+
+    # Resume from the middle checkpoint only and finish the run.
+    (tmp_path / "resumed").mkdir()
+    shutil.copytree(saved[0], tmp_path / "resumed" / saved[0].name)
+    resumed = train(ENV, cfg, checkpoint_dir=tmp_path / "resumed", resume=True)
+    assert int(resumed.train_state.step) == 4
+    assert len(resumed.metrics_history) == 2  # only iterations 3 and 4 ran
+    a, b = _leaves(full.train_state), _leaves(resumed.train_state)
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.dtype == y.dtype and np.array_equal(x, y)
+    for key in ("loss/policy", "loss/value", "rollout/reward"):
+        assert full.metrics_history[-1][key] == resumed.metrics_history[-1][key]
+
+    # The loaded state itself equals what was saved.
+    nets = make_ppo_networks(cfg.network, ENV.observation_size, ENV.action_size)
+    template = init_train_state(ENV, nets, cfg)
+    loaded = ckpt.load_checkpoint(saved[-1], template)
+    for x, y in zip(_leaves(loaded), a):
+        assert np.array_equal(x, y)
+
+
+def test_keep_latest_k_and_mismatch_errors(tmp_path):
+    cfg = _config(num_envs=8)
+    nets = make_ppo_networks(cfg.network, ENV.observation_size, ENV.action_size)
+    ts = init_train_state(ENV, nets, cfg)
+    for step in range(5):
+        ckpt.save_checkpoint(tmp_path, ts.replace(step=ts.step + step), cfg, keep=2)
+    assert [p.name for p in ckpt.list_checkpoints(tmp_path)] == ["ckpt_0000000003", "ckpt_0000000004"]
+    assert not list(tmp_path.glob(".tmp_*"))
+
+    other = cfg.replace(network={"hidden_sizes": (8,)})
+    other_nets = make_ppo_networks(other.network, ENV.observation_size, ENV.action_size)
+    with pytest.raises(InferactError, match="config changed"):
+        ckpt.load_checkpoint(ckpt.latest_checkpoint(tmp_path), init_train_state(ENV, other_nets, other))
+
+    # Without the env state a checkpoint still loads; the template's envs are kept.
+    path = ckpt.save_checkpoint(tmp_path / "noenv", ts, cfg, include_env_state=False)
+    loaded = ckpt.load_checkpoint(path, ts)
+    assert np.array_equal(np.asarray(loaded.env_state.obs), np.asarray(ts.env_state.obs))
+    with pytest.raises(InferactError, match="cannot read checkpoint"):
+        ckpt.load_checkpoint(tmp_path / "missing", ts)
