@@ -69,3 +69,15 @@ def test_motion_that_does_not_fit_the_humanoid_is_a_one_line_error():
     assert "\n" not in str(err.value)
     with pytest.raises(InferactError, match="no motions"):
         build_library([])
+
+
+def test_real_clip_round_trip(shared_data):
+    from inferact.motion.load import load_ase
+
+    walk, _ = load_ase(shared_data / "motions" / "walk.npy")
+    lib = build_library([walk])
+    t = 10 / walk.fps
+    frame = sample_frame(lib, 0, t)
+    np.testing.assert_allclose(np.asarray(frame.qpos), walk.qpos[10], atol=1e-4)
+    np.testing.assert_allclose(np.asarray(frame.body_pos), walk.body_pos[10], atol=1e-4)
+    assert float(lib.duration[0]) == pytest.approx(walk.duration, rel=1e-6)
