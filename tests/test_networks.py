@@ -9,7 +9,7 @@ import pytest
 
 from inferact.errors import InferactError
 from inferact.rl.config import NetworkConfig
-from inferact.rl.networks import ModelParams, ObservationEncoder, make_ppo_networks, object_rows
+from inferact.rl.networks import ModelParams, ObservationEncoder, make_inference_fn, make_ppo_networks, object_rows
 from inferact.rl.normalizer import init_normalizer, normalize, normalizer_variance, update_normalizer
 
 SMALL = NetworkConfig(proprio_dim=5, ref_dim=3, num_slots=2, num_objects=4, embed_dim=6,
@@ -77,6 +77,10 @@ def test_object_index_is_read_raw_not_normalised():
     assert not np.allclose(a[:, : SMALL.flat_dim], b[:, : SMALL.flat_dim])
     # The heads give the documented shapes.
     assert nets.policy_mean(fresh, obs).shape == (64, 3)
+    np.testing.assert_allclose(make_inference_fn(nets)(fresh, obs), nets.policy_mean(fresh, obs))
+    noisy = make_inference_fn(nets, deterministic=False)(fresh, obs, jax.random.PRNGKey(4))
+    spread = np.std(np.asarray(noisy - nets.policy_mean(fresh, obs)))
+    assert spread == pytest.approx(math.exp(-2.9), rel=0.2)
     assert nets.value_fn(fresh, obs).shape == (64,)
 
 

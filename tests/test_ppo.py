@@ -108,3 +108,14 @@ def test_presets_are_valid_and_round_trip():
     paper = preset("paper")
     assert paper.network.hidden_sizes == (512, 256, 64) and paper.unroll_length == 32
     assert paper.batch_size % paper.num_minibatches == 0
+
+
+def test_env_breaking_the_protocol_is_reported_before_compile():
+    class NoTruncation(PointMassEnv):
+        def reset(self, rng):
+            state = super().reset(rng)
+            return state.replace(info={})
+
+    env = NoTruncation()
+    with pytest.raises(InferactError, match="truncation"):
+        train(env, _toy_config(env))

@@ -148,3 +148,16 @@ def make_ppo_networks(config: NetworkConfig, observation_size: int, action_size:
             f"(proprio {config.proprio_dim} + reference {config.ref_dim} + 4 x {config.num_slots} slots) "
             f"but the env gives {observation_size}; set network proprio_dim/ref_dim/num_slots to match the env")
     return PPONetworks(config, int(observation_size), int(action_size), float(obs_clip))
+
+
+def make_inference_fn(networks: PPONetworks, deterministic: bool = True):
+    """``act(params, obs, rng) -> action`` for evaluation/visualisation (pure, jittable):
+    the mean action when ``deterministic``, else a draw from the policy Gaussian."""
+
+    def act(params: ModelParams, obs: jax.Array, rng: jax.Array | None = None) -> jax.Array:
+        mean = networks.policy_mean(params, obs)
+        if deterministic:
+            return mean
+        return networks.sample(mean, rng)
+
+    return act

@@ -312,6 +312,16 @@ def check_env(env, config: PPOConfig) -> None:
     for attr in ("reset", "step", "observation_size", "action_size"):
         require(hasattr(env, attr), f"env {type(env).__name__} lacks {attr!r}; it must follow the inferact.rl.types env protocol")
     config.validate()
+    # Trace (not compile) one reset to check the state's shape against the protocol.
+    shape = jax.eval_shape(env.reset, jax.random.PRNGKey(0))
+    name = type(env).__name__
+    for attr in ("obs", "reward", "done", "metrics", "info"):
+        require(hasattr(shape, attr), f"env {name}'s reset() state lacks {attr!r}; return an inferact.rl.types.State")
+    require(tuple(shape.obs.shape) == (int(env.observation_size),),
+            f"env {name}'s observation has shape {tuple(shape.obs.shape)} but observation_size is {env.observation_size}")
+    require(tuple(shape.reward.shape) == () and tuple(shape.done.shape) == (),
+            f"env {name}'s reward and done must be scalars per env")
+    require("truncation" in shape.info, f"env {name}'s state info lacks 'truncation' (0/1 time-limit flag)")
 
 
 def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | None = None,
