@@ -40,6 +40,9 @@ class PlacementConfig:
     """Half-width (metres) of the centre grid around the cluster centroid. It is widened to half
     the object's longest footprint side so that every part of a large object (a sofa's end seat,
     a bed's foot) can be brought over the contacts."""
+    grid_contact_points: int = 64
+    """The grid stage scores poses with an even subsample of at most this many contact points (the
+    contact loss is a mean, so a subsample estimates it well); refinement uses all of them."""
     lr: float = 0.003
     """Adam learning rate (published: 0.003)."""
     steps: int = 200
@@ -120,9 +123,10 @@ def pose_loss(params, contact, cmask, obj_pts, grid: SDFGrid, contact_weight):
 
 
 @partial(jax.jit, static_argnames=("steps",))
-def _fit_all(contact, cmask, obj_pts, spans, grid, yaws, offsets, contact_weight, lr, *, steps):
+def _fit_all(contact, cmask, grid_contact, grid_cmask, obj_pts, spans, grid, yaws, offsets, contact_weight, lr, *, steps):
     centroid = jnp.sum(contact[:, :2] * cmask[:, None], 0) / jnp.maximum(cmask.sum(), 1.0)
     loss_fn = lambda p, o: pose_loss(p, contact, cmask, o, grid, contact_weight)  # noqa: E731
+    grid_loss_fn = lambda p, o: pose_loss(p, grid_contact, grid_cmask, o, grid, contact_weight)  # noqa: E731
 
     def grid_search(args):
         o, span = args
@@ -130,7 +134,7 @@ def _fit_all(contact, cmask, obj_pts, spans, grid, yaws, offsets, contact_weight
 
         def per_yaw(yaw):
             poses = jnp.concatenate([centres, jnp.full((centres.shape[0], 1), yaw)], -1)
-            return jax.vmap(lambda p: loss_fn(p, o)[0])(poses)
+            return jax.vmap(lambda p: grid_loss_fn(p, o)[0])(poses)
 
         losses = jax.lax.map(per_yaw, yaws)  # (Y, K)
         best = jnp.argmin(losses)
@@ -167,18 +171,24 @@ def _bucket(n: int) -> int:
     return max(32, 1 << int(np.ceil(np.log2(max(n, 1)))))
 
 
+def _padded(points: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points padded to ``size`` rows (padding on the centroid) and their 0/1 mask."""
+    out = np.repeat(points.mean(0, keepdims=True), size, 0).astype(np.float32)
+    out[: len(points)] = points
+    mask = np.zeros(size, np.float32)
+    mask[: len(points)] = 1.0
+    return out, mask
+
+
 def search_span(spec: ObjectSpec, config: PlacementConfig) -> float:
     return max(config.grid_span, 0.5 * max(spec.footprint))
 
 
 def fit_cluster(contact: np.ndarray, grid: SDFGrid, specs: list[ObjectSpec], config: PlacementConfig = PlacementConfig()) -> list[CandidateFit]:
     """Fit every candidate object to one cluster of contact points (P, 3); returns one fit per candidate, in order."""
-    P = len(contact)
-    padded = np.zeros((_bucket(P), 3), np.float32)
-    padded[:P] = contact
-    padded[P:] = contact.mean(0)  # padding sits on the centroid and is masked out of the loss
-    mask = np.zeros(len(padded), np.float32)
-    mask[:P] = 1.0
+    padded, mask = _padded(contact, _bucket(len(contact)))
+    sub = contact[np.linspace(0, len(contact) - 1, min(len(contact), config.grid_contact_points)).astype(int)]
+    grid_padded, grid_mask = _padded(sub, _bucket(config.grid_contact_points))
     obj = np.stack([object_surface_points(s, config.object_points) for s in specs]).astype(np.float32)
     spans = np.array([search_span(s, config) for s in specs], np.float32)
     yaws = np.deg2rad(np.arange(0.0, 360.0, config.yaw_step_deg)).astype(np.float32)
@@ -186,7 +196,7 @@ def fit_cluster(contact: np.ndarray, grid: SDFGrid, specs: list[ObjectSpec], con
     offsets = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2).astype(np.float32)
     best_p, loss, cl, pl, gl = jax.device_get(
         _fit_all(
-            jnp.asarray(padded), jnp.asarray(mask), jnp.asarray(obj), jnp.asarray(spans), grid, jnp.asarray(yaws),
+            jnp.asarray(padded), jnp.asarray(mask), jnp.asarray(grid_padded), jnp.asarray(grid_mask), jnp.asarray(obj), jnp.asarray(spans), grid, jnp.asarray(yaws),
             jnp.asarray(offsets), jnp.float32(config.contact_weight), jnp.float32(config.lr), steps=config.steps,
         )
     )

@@ -124,19 +124,34 @@ def _merged_min(points, seg_a, seg_b, radius, box_center, box_rot, box_half):
     return jax.lax.scan(step, init, (seg_a, seg_b, box_center, box_rot))[0]
 
 
-def _pad_frames(prims: BodyPrimitives, multiple: int = 8) -> BodyPrimitives:
-    """Repeat the last frame up to a multiple of ``multiple`` frames so few distinct scan lengths get compiled."""
-    T = prims.seg_a.shape[0]
-    idx = np.minimum(np.arange(-(-T // multiple) * multiple), T - 1)
-    return select_frames(prims, idx)
+NODE_CHUNK = 32768
+FRAME_CHUNK = 32
 
 
 def merged_body_sdf(points: np.ndarray, prims: BodyPrimitives) -> np.ndarray:
-    """Exact SDF (N,) of points (N, 3) to the union of the body over all frames of ``prims``."""
-    p = _pad_frames(prims)
+    """Exact SDF (N,) of points (N, 3) to the union of the body over all frames of ``prims``.
+
+    Evaluated in fixed blocks of points and frames (the last ones padded by repetition), so one
+    compiled program serves every motion and grid size.
+    """
+    N, T = len(points), prims.seg_a.shape[0]
+    out = np.full(N, np.inf, np.float32)
     f = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
-    out = _merged_min(f(points), f(p.seg_a), f(p.seg_b), f(p.radius), f(p.box_center), f(p.box_rot), f(p.box_half))
-    return np.asarray(out)
+    radius, box_half = f(prims.radius), f(prims.box_half)
+    for f0 in range(0, T, FRAME_CHUNK):
+        idx = np.minimum(np.arange(f0, f0 + FRAME_CHUNK), T - 1)
+        a, b, bc, br = f(prims.seg_a[idx]), f(prims.seg_b[idx]), f(prims.box_center[idx]), f(prims.box_rot[idx])
+        for n0 in range(0, N, NODE_CHUNK):
+            block = points[n0 : n0 + NODE_CHUNK]
+            padded = np.zeros((NODE_CHUNK if N > NODE_CHUNK else _bucket(len(block)), 3), np.float32)
+            padded[: len(block)] = block
+            d = np.asarray(_merged_min(jnp.asarray(padded), a, b, radius, bc, br, box_half))[: len(block)]
+            out[n0 : n0 + len(block)] = np.minimum(out[n0 : n0 + len(block)], d)
+    return out
+
+
+def _bucket(n: int) -> int:
+    return max(256, 1 << int(np.ceil(np.log2(max(n, 1)))))
 
 
 class SDFGrid(NamedTuple):
