@@ -66,15 +66,23 @@ class Window:
 
 
 def smooth(values: np.ndarray, fps: float, seconds: float) -> np.ndarray:
-    """Centred moving average over ``seconds`` along axis 0 (edges use the available frames)."""
+    """Centred moving average over ``seconds`` along axis 0 (edges use the available frames).
+
+    Frame i averages frames [i - w // 2, i + (w - 1) // 2] clipped to the clip, for a window of w
+    frames; clips shorter than the window just average over what they have (cumulative sums,
+    so the output always has the input's length).
+    """
+    values = np.asarray(values, dtype=np.float64)
     width = max(1, int(round(seconds * fps)))
-    if width <= 1 or len(values) < 2:
-        return np.asarray(values, dtype=np.float64)
-    kernel = np.ones(width)
-    flat = np.asarray(values, dtype=np.float64).reshape(len(values), -1)
-    num = np.stack([np.convolve(flat[:, k], kernel, mode="same") for k in range(flat.shape[1])], 1)
-    den = np.convolve(np.ones(len(values)), kernel, mode="same")[:, None]
-    return (num / den).reshape(values.shape)
+    n = len(values)
+    if width <= 1 or n < 2:
+        return values
+    flat = values.reshape(n, -1)
+    csum = np.concatenate([np.zeros((1, flat.shape[1])), np.cumsum(flat, axis=0)])
+    i = np.arange(n)
+    lo = np.clip(i - width // 2, 0, n)
+    hi = np.clip(i + (width - 1) // 2 + 1, 0, n)
+    return ((csum[hi] - csum[lo]) / (hi - lo)[:, None]).reshape(values.shape)
 
 
 def body_speed(body_pos: np.ndarray, fps: float, seconds: float = 0.2) -> np.ndarray:
