@@ -71,6 +71,38 @@ def test_sit_is_physically_plausible(height, seed):
     assert pc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
 
 
+@pytest.mark.parametrize("height,seed", [(0.25, 0), (0.45, 1), (0.55, 2), (0.45, 7)])
+def test_sit_pelvis_ends_well_behind_the_seat_front_edge(height, seed):
+    """Seated properly, not perched: pelvis sphere centre >= 0.10 m behind the front edge, thighs over the seat."""
+    m = synthesize("sit", height, seed)
+    obj, contact = m.layout[0], m.contact_gt
+    pts, radii, owner = pc.geom_samples(m.qpos)
+    centre = _box_local(pts[:, owner == sk.GEOM_NAMES.index("pelvis")][:, 0], obj)
+    behind_front = obj.size[1] / 2 - centre[:, 1]  # object front = +y
+    # the still, seated middle of the contact phase (the slides back and forth bracket it)
+    idx = np.flatnonzero(contact)
+    seated = idx[len(idx) // 3 : 2 * len(idx) // 3]
+    assert behind_front[seated].min() >= 0.10, behind_front[seated].min()
+    # touch-down and seat-off on the seat's front part, the pelvis still over the seat
+    assert 0.0 < behind_front[idx[0]] < behind_front[seated].min()
+    # the thighs rest on the seat (their capsule within TOL of the seat box) without sinking into it
+    for g in ("right_thigh", "left_thigh"):
+        assert pc.support_penetration(m.qpos, obj, (g,)).max() <= TOL, g
+        sel = owner == sk.GEOM_NAMES.index(g)
+        gap = (pc.box_signed_distance(pts[seated][:, sel], obj) - radii[sel]).min(axis=1)
+        assert gap.max() <= TOL, (g, gap.max())
+
+
+@pytest.mark.parametrize("height", [0.65, 0.8])
+def test_sit_high_stool_perches_with_the_seat_under_the_pelvis(height):
+    m = synthesize("sit", height, 0)
+    obj, contact = m.layout[0], m.contact_gt
+    pts, _, owner = pc.geom_samples(m.qpos[contact])
+    centre = _box_local(pts[:, owner == sk.GEOM_NAMES.index("pelvis")][:, 0], obj)
+    assert np.all(obj.size[1] / 2 - centre[:, 1] > 0.0)  # on the seat
+    assert np.abs(centre[:, 1]).max() < 0.16  # the stool centre not far behind the pelvis
+
+
 @pytest.mark.parametrize("kind", ["sit", "lie"])
 def test_smooth_at_a_high_frame_rate(kind):
     m = synthesize(kind, 0.2, 1, fps=120.0)
