@@ -94,3 +94,18 @@ def test_real_no_object_clips_have_no_contacts(real, name):
     motion, _, est = real[name]
     assert not est.frames.any()
     assert not motion.contact.any()
+
+
+def _iou(a, b):
+    return (a & b).sum() / max(1, (a | b).sum())
+
+
+@pytest.mark.parametrize("kind,height,seed", [("sit", 0.25, 0), ("sit", 0.45, 1), ("sit", 0.6, 2), ("sit", 0.75, 0),
+                                              ("sit", 0.8, 1), ("lie", 0.2, 0), ("lie", 0.5, 1)])
+def test_procedural_contact_frames_match_ground_truth(kind, height, seed):
+    """Every seat height, high stools included (there the pelvis is nearly at standing height: perch rule)."""
+    procedural = pytest.importorskip("inferact.motion.procedural")
+    motion = procedural.synthesize(kind, height, seed=seed)
+    est = estimate_contacts(motion)
+    assert _iou(est.frames, motion.contact_gt) >= 0.7, _iou(est.frames, motion.contact_gt)
+    assert est.parts[est.frames, IDX["pelvis"]].mean() > 0.8
