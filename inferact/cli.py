@@ -17,6 +17,7 @@ COMMAND_MODULES = (
     "inferact.motion.cli",
     "inferact.scene.cli",
     "inferact.viz.cli",
+    "inferact.rl.track_cli",
     "baselines.summon.cli",
 )
 

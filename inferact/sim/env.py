@@ -86,16 +86,25 @@ class TrackingEnv:
         self,
         motions: Sequence | MotionLibrary,
         objects: Sequence[ObjectSpec] = (),
-        layout: Layout | None = None,
+        layout: Layout | Sequence[Layout] | None = None,
         config: EnvConfig = EnvConfig(),
     ):
+        """``layout``: one layout for every clip, or one per clip (a sequence as long as ``motions``),
+        in which case every episode uses its clip's layout (a multi-clip tracker, each clip with its scene)."""
         # everything a user can get wrong is checked here, before any JAX compile
         self.config = config
         self.library = motions if isinstance(motions, MotionLibrary) else build_library(motions)
         self.objects = build_object_table(objects, config.boxes_per_slot)
-        ids, q = layout_arrays(layout, self.objects, config.num_slots)
-        self.default_layout_ids = jnp.asarray(ids)
-        self.default_layout_q = jnp.asarray(q)
+        per_motion = isinstance(layout, (list, tuple))
+        if per_motion and len(layout) != self.library.num_motions:
+            raise InferactError(f"got {len(layout)} layouts for {self.library.num_motions} motions; give one layout, or one per motion")
+        layouts = list(layout) if per_motion else [layout]
+        arrays = [layout_arrays(lay, self.objects, config.num_slots) for lay in layouts]
+        # (M, L) / (M, L, 3) when each clip has its own layout, else None
+        self.motion_layout_ids = jnp.asarray(np.stack([a[0] for a in arrays])) if per_motion else None
+        self.motion_layout_q = jnp.asarray(np.stack([a[1] for a in arrays])) if per_motion else None
+        self.default_layout_ids = jnp.asarray(arrays[0][0])
+        self.default_layout_q = jnp.asarray(arrays[0][1])
         options = PhysicsOptions(
             timestep=config.timestep, iterations=config.solver_iterations,
             ls_iterations=config.ls_iterations, friction=config.friction,
@@ -191,6 +200,8 @@ class TrackingEnv:
         if self.config.layout_mode == "random":
             ids, q = self._random_layout(k_layout)
         motion_id = jax.random.randint(k_motion, (), 0, self.library.num_motions)
+        if self.motion_layout_ids is not None:
+            ids, q = self.motion_layout_ids[motion_id], self.motion_layout_q[motion_id]
         time = jnp.float32(0.0)
         if self.config.reference_state_init:
             time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
@@ -198,9 +209,13 @@ class TrackingEnv:
 
     def reset_to(self, rng: jax.Array, motion_id, time_s, ids=None, placements=None) -> State:
         """A new episode at ``time_s`` of clip ``motion_id`` (evaluation: time 0 of each clip), optional layout."""
-        ids = self.default_layout_ids if ids is None else jnp.asarray(ids, jnp.int32)
-        q = self.default_layout_q if placements is None else jnp.asarray(placements, jnp.float32)
         motion_id = jnp.asarray(motion_id, jnp.int32)
+        if ids is None:
+            ids = self.default_layout_ids if self.motion_layout_ids is None else self.motion_layout_ids[motion_id]
+        if placements is None:
+            placements = self.default_layout_q if self.motion_layout_q is None else self.motion_layout_q[motion_id]
+        ids = jnp.asarray(ids, jnp.int32)
+        q = jnp.asarray(placements, jnp.float32)
         time_s = jnp.asarray(time_s, jnp.float32)
         rng, k_pos, k_joint = jax.random.split(rng, 3)
         ref = sample_frame(self.library, motion_id, time_s)

@@ -1,0 +1,139 @@
+"""Tracking score and success rate of a controller (the paper's two physics metrics).
+
+Per clip, ``num_rollouts`` deterministic rollouts (the policy's mean action) start at
+the clip's first frame, each from a slightly perturbed initial state, and run over the
+clip's whole length. Tracking score = mean over the clip's steps of r_t (Eq. 1), with
+r_t = 0 for every step after an early termination; success = the episode reaches the
+clip's end and the largest position error of hands, feet, head and pelvis stays below
+``success_distance`` throughout. See ``paper/protocol.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from inferact.rl.networks import ModelParams, PPONetworks
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """How a controller is evaluated."""
+
+    num_rollouts: int = 16
+    """Rollouts per clip (each from its own perturbed initial state)."""
+    init_pos_noise: float = 0.02
+    """Uniform +- perturbation of the initial root position (metres)."""
+    init_joint_noise: float = 0.05
+    """Uniform +- perturbation of the initial hinge angles (radians)."""
+    success_distance: float = 0.3
+    """A rollout fails once any of hands, feet, head, pelvis is farther than this from the reference (metres)."""
+    seed: int = 12345
+    """Seed of the perturbations."""
+
+
+@dataclass
+class ClipResult:
+    """Evaluation of one clip."""
+
+    motion: str
+    tracking_score: float
+    success_rate: float
+    scores: list[float] = field(default_factory=list)
+    successes: list[bool] = field(default_factory=list)
+    max_errors: list[float] = field(default_factory=list)
+    steps: int = 0
+    contact_rate: float = 0.0
+    """Fraction of steps (while alive) with character-object contact."""
+    nan_resets: int = 0
+
+
+@dataclass
+class EvalReport:
+    """Per-clip results and their average."""
+
+    clips: list[ClipResult]
+
+    @property
+    def tracking_score(self) -> float:
+        return float(np.mean([c.tracking_score for c in self.clips]))
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean([c.success_rate for c in self.clips]))
+
+    def to_dict(self) -> dict:
+        return {
+            "tracking_score": self.tracking_score,
+            "success_rate": self.success_rate,
+            "clips": [asdict(c) for c in self.clips],
+        }
+
+
+def eval_env_config(env_config, config: EvalConfig):
+    """The training env's settings for evaluation: start at frame 0, perturbed, no time limit."""
+    return replace(
+        env_config,
+        reference_state_init=False,
+        init_pos_noise=config.init_pos_noise,
+        init_joint_noise=config.init_joint_noise,
+        episode_length=10**9,
+    )
+
+
+def make_rollout_fn(env, networks: PPONetworks, num_steps: int):
+    """Jitted (params, motion_id, keys) -> per-rollout (score_sum, alive_steps, max_error, fell, contact_steps, nan)."""
+
+    def one(params: ModelParams, motion_id, key):
+        state = env.reset_to(key, motion_id, 0.0)
+
+        def body(carry, _):
+            state, alive, total, steps, max_err, contact, nan = carry
+            action = networks.policy_mean(params, state.obs)
+            nxt = env.step(state, action)
+            m = nxt.metrics
+            total = total + alive * m["reward"]
+            steps = steps + alive
+            max_err = jnp.where(alive > 0, jnp.maximum(max_err, m["max_body_error"]), max_err)
+            contact = contact + alive * m["contact"]
+            nan = nan + alive * m["nan_resets"]
+            ended_early = m["terminated"] * alive
+            alive = alive * (1.0 - nxt.done)
+            return (nxt, alive, total, steps, max_err, contact, nan), ended_early
+
+        init = (state, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        (_, _, total, steps, max_err, contact, nan), early = jax.lax.scan(body, init, None, length=num_steps)
+        return total, steps, max_err, early.sum() > 0, contact, nan
+
+    return jax.jit(jax.vmap(one, in_axes=(None, None, 0)))
+
+
+def evaluate(env, networks: PPONetworks, params: ModelParams, names: list[str], config: EvalConfig = EvalConfig()) -> EvalReport:
+    """Evaluate ``params`` on every clip of ``env`` (an env built with :func:`eval_env_config`)."""
+    durations = np.asarray(env.library.duration)
+    clip_steps = [max(1, int(np.floor(d / env.dt + 1e-6))) for d in durations]
+    rollout = make_rollout_fn(env, networks, max(clip_steps))  # one program for every clip
+    keys = jax.random.split(jax.random.PRNGKey(config.seed), config.num_rollouts)
+    clips = []
+    for i, name in enumerate(names):
+        total, steps, max_err, early, contact, nan = jax.device_get(rollout(params, jnp.int32(i), keys))
+        n = clip_steps[i]
+        scores = (total / n).tolist()  # steps after a fall count as 0
+        success = [(not e) and (m < config.success_distance) for e, m in zip(early, max_err)]
+        clips.append(
+            ClipResult(
+                motion=name,
+                tracking_score=float(np.mean(scores)),
+                success_rate=float(np.mean(success)),
+                scores=[float(s) for s in scores],
+                successes=[bool(s) for s in success],
+                max_errors=[float(m) for m in max_err],
+                steps=n,
+                contact_rate=float(np.sum(contact) / max(np.sum(steps), 1.0)),
+                nan_resets=int(np.sum(nan)),
+            )
+        )
+    return EvalReport(clips)

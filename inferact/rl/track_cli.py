@@ -1,0 +1,106 @@
+"""``inferact track train|eval``: the motion-imitation controller from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from inferact.errors import InferactError
+
+
+def _identity(config_dict: dict) -> dict:
+    """The part of a config that defines a run (a wall-time budget does not)."""
+    d = json.loads(json.dumps(config_dict))
+    d["ppo"].pop("max_train_seconds", None)
+    return d
+
+
+def build_config(args) -> "TrackConfig":
+    from inferact.harness.overrides import apply_overrides
+    from inferact.rl.tracker import TrackConfig, resolve_config
+
+    cfg = TrackConfig(motions=tuple(args.motion), layout=args.layout, crop=args.crop, preset=args.preset, seed=args.seed)
+    cfg = resolve_config(cfg)
+    cfg = apply_overrides(cfg, args.set or [])
+    if args.minutes is not None:
+        if not args.minutes > 0:
+            raise InferactError(f"--minutes must be > 0, got {args.minutes}")
+        cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, max_train_seconds=60.0 * args.minutes))
+    cfg.ppo.validate()
+    return cfg
+
+
+def cmd_train(args) -> int:
+    from inferact.harness.run_dir import finish_meta, run_path, write_meta
+    from inferact.rl.tracker import config_to_dict, setup, train_tracker
+
+    cfg = build_config(args)
+    st = setup(cfg)  # loads and validates every input before anything compiles
+    out = Path(args.out) if args.out else run_path("track", "tracker", "+".join(st.names), cfg.seed)
+    config_dict = config_to_dict(cfg)
+    config_path = out / "config.json"
+    resume = args.resume
+    if config_path.exists():
+        old = json.loads(config_path.read_text())
+        if _identity(old) != _identity(config_dict):
+            raise InferactError(f"{out} holds a run with a different config; pick another --out or delete that folder")
+        summary_path = out / "summary.json"
+        if summary_path.exists() and json.loads(summary_path.read_text()).get("finished") and not args.resume:
+            print(f"already finished: {summary_path}")
+            return 0
+        resume = True  # same config, not finished: continue from the latest checkpoint
+    out.mkdir(parents=True, exist_ok=True)
+    config_path.write_text(json.dumps(config_dict, indent=2))
+    write_meta(out, sys.argv)
+    for name, layout in zip(st.names, st.layouts):
+        slots = ", ".join(f"{s.object} at ({s.placement.x:.2f}, {s.placement.y:.2f}, yaw {s.placement.yaw:.2f})" for s in layout.slots) or "no object"
+        print(f"{name}: {st.motions[st.names.index(name)].num_frames} frames; {slots}")
+    summary = train_tracker(st, out, resume=resume, progress=not args.quiet)
+    finish_meta(out, status="ok" if summary["finished"] else "stopped")
+    print(f"tracking score {summary['tracking_score']:.3f}  success {summary['success_rate']:.2f}  "
+          f"({summary['env_steps'] / 1e6:.1f}M env steps, {summary['train_minutes']:.1f} min)")
+    print(f"run folder: {out}")
+    return 0
+
+
+def cmd_eval(args) -> int:
+    from inferact.eval.tracking import EvalConfig
+    from inferact.rl.tracker import evaluate_run
+
+    if not args.rollouts >= 1:
+        raise InferactError(f"--rollouts must be >= 1, got {args.rollouts}")
+    result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts))
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for c in report.clips:
+            print(f"{c.motion:32s} tracking {c.tracking_score:.3f}  success {c.success_rate:.2f}  ({len(c.scores)} rollouts)")
+        print(f"{'mean':32s} tracking {report.tracking_score:.3f}  success {report.success_rate:.2f}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("track", help="train / evaluate the motion-imitation controller")
+    s = p.add_subparsers(dest="track_command", metavar="SUBCOMMAND", required=True)
+    t = s.add_parser("train", help="train the controller on clips (resumable)",
+                     description="Train the PPO motion-imitation controller. Re-running the same command resumes an unfinished run.")
+    t.add_argument("--motion", nargs="+", required=True, metavar="FILE",
+                   help="motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45")
+    t.add_argument("--layout", default="auto", help="'auto' (the object each motion implies), 'none', or a layout JSON for every clip")
+    t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
+    t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", help="run folder (default runs/track/tracker/<motions>/s<seed>)")
+    t.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
+    t.add_argument("--minutes", type=float, help="stop after this many minutes of training in this call (checkpoints; rerun to continue)")
+    t.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted key, e.g. ppo.num_envs=4096 env.solver_iterations=2")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+    e = s.add_parser("eval", help="evaluate a run's latest checkpoint (tracking score, success)")
+    e.add_argument("run_dir")
+    e.add_argument("--rollouts", type=int, default=16, help="perturbed rollouts per clip")
+    e.add_argument("--json", action="store_true")
+    e.set_defaults(func=cmd_eval)

@@ -1,0 +1,321 @@
+"""Train and evaluate the motion-imitation controller on given clips and layouts.
+
+One path from files to results: motion specs -> :class:`Motion` list -> per-clip layouts
+(given, or implied by the motion) -> :class:`TrackingEnv` -> PPO -> run folder
+(``config.json``, ``meta.json``, ``metrics.jsonl``, ``checkpoints/``, ``summary.json``,
+``learning_curve.csv``). Everything user-facing is validated before anything compiles.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from inferact.errors import InferactError
+from inferact.eval.tracking import EvalConfig, EvalReport, eval_env_config, evaluate
+from inferact.motion.motion import Motion
+from inferact.rl import checkpoint as ckpt
+from inferact.rl.config import PPOConfig, preset as ppo_preset
+from inferact.scene.types import Layout, ObjectSpec
+from inferact.sim.config import EnvConfig
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """A tracker run: which clips, which scenes, how long, how it is evaluated."""
+
+    motions: tuple[str, ...] = ("proc:sit:0.45",)
+    """Motion files (.npy ASE / .npz project) or procedural specs ``proc:KIND:HEIGHT[:SEED]``."""
+    layout: str = "auto"
+    """'auto': per clip, the object the motion implies (see inferact.scene.implied) or none;
+    'none': flat ground; or a layout JSON file used for every clip."""
+    crop: str = "auto"
+    """'auto': crop real clips to their interaction window; 'none': whole clips."""
+    fps: float = 30.0
+    """Control rate the motions are resampled to."""
+    preset: str = "smoke"
+    """PPO preset: smoke (2-core CPU, minutes) or paper (GPU scale)."""
+    seed: int = 0
+    """Seed of training (and of the run folder name)."""
+    eval_interval: int = 20
+    """Training iterations between evaluations for the learning curve (0: only at the end)."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """Tracking environment settings."""
+    ppo: PPOConfig = field(default_factory=lambda: ppo_preset("smoke"))
+    """PPO settings (filled from ``preset`` by :func:`resolve_config`)."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    """Evaluation protocol."""
+
+
+def resolve_config(config: TrackConfig, overrides: dict | None = None) -> TrackConfig:
+    """Fill PPO settings from the preset and apply seed/network sizes that depend on the run."""
+    from inferact.scene.catalogue import builtin_objects
+
+    ppo = ppo_preset(config.preset)
+    if overrides and "ppo" in overrides:
+        ppo = overrides["ppo"]
+    network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=len(builtin_objects()))
+    return dataclasses.replace(config, ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
+
+
+# ---- inputs --------------------------------------------------------------------------------------
+
+def load_motion_spec(spec: str, fps: float, crop: str) -> Motion:
+    """A motion from a file path or a ``proc:KIND:HEIGHT[:SEED]`` spec."""
+    if spec.startswith("proc:"):
+        from inferact.motion.procedural import synthesize
+
+        parts = spec.split(":")
+        if len(parts) not in (3, 4):
+            raise InferactError(f"procedural motion spec {spec!r} must look like proc:sit:0.45 or proc:lie:0.2:3")
+        try:
+            height, seed = float(parts[2]), int(parts[3]) if len(parts) == 4 else 0
+        except ValueError:
+            raise InferactError(f"procedural motion spec {spec!r}: height must be a number and seed an integer") from None
+        return synthesize(parts[1], height, seed=seed, fps=fps)
+    from inferact.motion.load import load_motion
+
+    if crop not in ("auto", "none"):
+        raise InferactError(f"crop must be 'auto' or 'none', got {crop!r}")
+    motion = load_motion(spec, fps=fps, crop="auto" if crop == "auto" else None)
+    return motion
+
+
+def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layout:
+    """The layout a clip implies: ground truth for procedural clips, else the seat/bed under its contact frames."""
+    from inferact.motion.contact import estimate_contacts
+    from inferact.scene.implied import implied_layout
+    from inferact.viz.preview import layout_from_ground_truth
+
+    if motion.layout:
+        layout, _ = layout_from_ground_truth(motion, objects)
+        return layout
+    estimate = estimate_contacts(motion)
+    for kind in ("sit", "lie"):
+        frames = estimate.frames & (np.asarray(estimate.pose) == kind)
+        if frames.sum() >= 10:
+            layout, _ = implied_layout(motion, frames, kind, objects)
+            return layout
+    return Layout(())
+
+
+def clip_layouts(config: TrackConfig, motions: list[Motion], objects: tuple[ObjectSpec, ...]) -> list[Layout]:
+    if config.layout == "auto":
+        return [implied_clip_layout(m, objects) for m in motions]
+    if config.layout == "none":
+        return [Layout(()) for _ in motions]
+    from inferact.scene.layout_io import load_layout
+
+    layout = load_layout(config.layout, objects=objects, max_slots=config.env.num_slots)
+    return [layout for _ in motions]
+
+
+@dataclass
+class TrackerSetup:
+    """Everything built from a config, before any compile."""
+
+    config: TrackConfig
+    motions: list[Motion]
+    layouts: list[Layout]
+    objects: tuple[ObjectSpec, ...]
+
+    @property
+    def names(self) -> list[str]:
+        return [m.name for m in self.motions]
+
+    def env(self, env_config: EnvConfig | None = None):
+        from inferact.sim.env import TrackingEnv
+
+        return TrackingEnv(self.motions, self.objects, list(self.layouts), env_config or self.config.env)
+
+
+def setup(config: TrackConfig) -> TrackerSetup:
+    from inferact.scene.catalogue import builtin_objects
+
+    if not config.motions:
+        raise InferactError("give at least one motion (--motion FILE or proc:sit:0.45)")
+    objects = builtin_objects()
+    motions = [load_motion_spec(s, config.fps, config.crop) for s in config.motions]
+    names = [m.name for m in motions]
+    if len(set(names)) != len(names):
+        raise InferactError(f"motion names repeat ({names}); give each clip once")
+    return TrackerSetup(config, motions, clip_layouts(config, motions, objects), objects)
+
+
+# ---- training ------------------------------------------------------------------------------------
+
+def _append_jsonl(path: Path, record: dict) -> None:
+    with path.open("a") as f:
+        f.write(json.dumps(record) + "\n")
+
+
+def read_jsonl(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progress: bool = True) -> dict:
+    """Train (or continue) the controller in ``run_dir`` and write metrics, checkpoints and the summary."""
+    import jax
+    from tqdm import tqdm
+
+    from inferact.rl.networks import make_ppo_networks
+    from inferact.rl.ppo import train
+
+    cfg = st.config
+    run_dir.mkdir(parents=True, exist_ok=True)
+    metrics_path = run_dir / "metrics.jsonl"
+    state_path = run_dir / "train_state.json"
+    prior = json.loads(state_path.read_text()) if (resume and state_path.exists()) else {"train_seconds": 0.0}
+    if not resume and metrics_path.exists():
+        metrics_path.unlink()
+    env = st.env()
+    eval_env = st.env(eval_env_config(cfg.env, cfg.eval))
+    networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
+    bar = tqdm(total=cfg.ppo.num_iterations, desc="track", unit="it", disable=not progress, dynamic_ncols=True)
+    start = time.perf_counter()
+    last_eval = {"iteration": -1}
+
+    def run_eval(env_steps: int, iteration: int, params) -> dict:
+        report = evaluate(eval_env, networks, params, st.names, cfg.eval)
+        rec = {"kind": "eval", "env_steps": env_steps, "iteration": iteration,
+               "train_seconds": prior["train_seconds"] + time.perf_counter() - start, **report.to_dict()}
+        _append_jsonl(metrics_path, rec)
+        last_eval.update(iteration=iteration, report=report)
+        return rec
+
+    def progress_fn(env_steps: int, metrics: dict) -> None:
+        it = int(metrics["iteration"])
+        rec = {"kind": "train", "env_steps": env_steps, "train_seconds": prior["train_seconds"] + time.perf_counter() - start, **metrics}
+        _append_jsonl(metrics_path, rec)
+        bar.n = it
+        post = {"steps": f"{env_steps / 1e6:.1f}M", "sps": f"{metrics.get('samples_per_s', float('nan')):.0f}",
+                "rew": f"{metrics.get('rollout/reward', metrics.get('env/reward', float('nan'))):.3f}"}
+        if "report" in last_eval:
+            post["succ"] = f"{last_eval['report'].success_rate:.2f}"
+        bar.set_postfix(post)
+        bar.refresh()
+
+    def policy_params_fn(env_steps: int, params) -> None:
+        it = env_steps // cfg.ppo.batch_size
+        if cfg.eval_interval and it - last_eval["iteration"] >= cfg.eval_interval:
+            run_eval(env_steps, it, params)
+
+    result = train(env, cfg.ppo, progress_fn=progress_fn, checkpoint_dir=run_dir / "checkpoints", resume=resume,
+                   policy_params_fn=policy_params_fn)
+    bar.close()
+    iteration = int(jax.device_get(result.train_state.step))
+    env_steps = iteration * cfg.ppo.batch_size
+    train_seconds = prior["train_seconds"] + time.perf_counter() - start
+    state_path.write_text(json.dumps({"train_seconds": train_seconds, "iteration": iteration}))
+    final = run_eval(env_steps, iteration, result.params)
+    summary = make_summary(st, final, train_seconds)
+    summary["finished"] = iteration >= cfg.ppo.num_iterations
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_learning_curve(run_dir)
+    return summary
+
+
+def make_summary(st: TrackerSetup, final_eval: dict, train_seconds: float) -> dict:
+    from inferact.harness.run_dir import device_string, git_state
+    from inferact.scene.layout_io import layout_to_dict
+
+    records = []
+    for clip, layout in zip(final_eval["clips"], st.layouts):
+        records.append({
+            "motion": clip["motion"],
+            "layout": layout_to_dict(layout),
+            "success": clip["success_rate"],
+            "tracking_score": clip["tracking_score"],
+            "num_rollouts": len(clip["scores"]),
+            "env_steps": final_eval["env_steps"],
+            "train_minutes": train_seconds / 60.0,
+        })
+    return {
+        "tracking_score": final_eval["tracking_score"],
+        "success_rate": final_eval["success_rate"],
+        "env_steps": final_eval["env_steps"],
+        "train_minutes": train_seconds / 60.0,
+        "device": device_string(),
+        "commit": git_state().get("commit"),
+        "clips": records,
+    }
+
+
+def write_learning_curve(run_dir: Path) -> Path:
+    """``learning_curve.csv`` (+ ``.png``): tracking score and success per clip vs env steps, from metrics.jsonl."""
+    evals = [r for r in read_jsonl(run_dir / "metrics.jsonl") if r.get("kind") == "eval"]
+    path = run_dir / "learning_curve.csv"
+    rows = ["env_steps,train_minutes,motion,tracking_score,success_rate"]
+    for r in evals:
+        for c in r["clips"]:
+            rows.append(f"{r['env_steps']},{r['train_seconds'] / 60:.3f},{c['motion']},{c['tracking_score']:.4f},{c['success_rate']:.4f}")
+    path.write_text("\n".join(rows) + "\n")
+    if evals:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
+        for name in dict.fromkeys(c["motion"] for r in evals for c in r["clips"]):
+            xs = [r["env_steps"] / 1e6 for r in evals for c in r["clips"] if c["motion"] == name]
+            ax[0].plot(xs, [c["tracking_score"] for r in evals for c in r["clips"] if c["motion"] == name], label=name)
+            ax[1].plot(xs, [c["success_rate"] for r in evals for c in r["clips"] if c["motion"] == name], label=name)
+        for a, t in zip(ax, ("tracking score", "success rate")):
+            a.set_xlabel("env steps (M)"), a.set_ylabel(t), a.set_ylim(0, 1.02), a.grid(alpha=0.3)
+        ax[0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(run_dir / "learning_curve.png", dpi=110)
+        plt.close(fig)
+    return path
+
+
+def evaluate_run(run_dir: Path, eval_config: EvalConfig | None = None) -> tuple[dict, EvalReport]:
+    """Re-evaluate the latest checkpoint of a tracker run folder."""
+    from inferact.rl.networks import make_ppo_networks
+    from inferact.rl.ppo import init_train_state
+
+    config_path = run_dir / "config.json"
+    if not config_path.exists():
+        raise InferactError(f"{run_dir} is not a tracker run folder (no config.json); train one with inferact track train")
+    cfg = config_from_dict(json.loads(config_path.read_text()))
+    latest = ckpt.latest_checkpoint(run_dir / "checkpoints")
+    if latest is None:
+        raise InferactError(f"{run_dir} has no checkpoint yet; train first (inferact track train ... --out {run_dir})")
+    if eval_config is not None:
+        cfg = dataclasses.replace(cfg, eval=eval_config)
+    st = setup(cfg)
+    env = st.env()
+    networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
+    template = init_train_state(env, networks, cfg.ppo)
+    ts = ckpt.load_checkpoint(latest, template)
+    report = evaluate(st.env(eval_env_config(cfg.env, cfg.eval)), networks, ts.model_params, st.names, cfg.eval)
+    return {"checkpoint": str(latest), **report.to_dict()}, report
+
+
+def config_to_dict(config: TrackConfig) -> dict:
+    d = dataclasses.asdict(config)
+    d["ppo"] = config.ppo.to_dict()
+    return json.loads(json.dumps(d, default=list))
+
+
+def config_from_dict(d: dict) -> TrackConfig:
+    """Inverse of :func:`config_to_dict` (a run folder's ``config.json``)."""
+    from inferact.sim.reward import RewardWeights
+
+    d = dict(d)
+    env = dict(d.pop("env"))
+    env["reward"] = RewardWeights(**env.get("reward", {}))
+    for k in ("object_contact_geoms", "floor_contact_geoms"):
+        env[k] = tuple(env[k])
+    return TrackConfig(
+        **{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d["ppo"]), "eval": EvalConfig(**d["eval"])},
+        env=EnvConfig(**env),
+    )
