@@ -1,0 +1,158 @@
+"""Configuration of a layout-generation run (generator, frame value network, pose priors, loop).
+
+The sizes follow the paper's Implementation Details where it gives them (generator MLPs
+[64, 16], frame value MLP [256, 128, 64], layouts resampled every 512 steps, frame value
+network updated every 32 controller updates); everything else is our choice, stated here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from inferact.errors import InferactError, require
+from inferact.eval.tracking import EvalConfig
+from inferact.rl.config import PPOConfig, preset as ppo_preset
+from inferact.sim.config import EnvConfig
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """The scene layout generator pi_S and its PPO (contextual bandit) update."""
+
+    hidden_sizes: tuple[int, ...] = (64, 16)
+    """Hidden widths of both MLPs: the object categorical and the placement Gaussian (paper: [64, 16])."""
+    init_log_std: float = -0.7
+    """Initial log-std of the placement Gaussian in normalised units (exp(-0.7) ~ 0.5 of the box half-extent)."""
+    min_log_std: float = -4.0
+    """Lower clamp of the learned log-std, so the Gaussian never collapses to a point."""
+    placement_margin: float = 0.5
+    """Metres added to each half-extent of the pelvis trajectory's bounding box. Placement means are
+    parameterised as centre + half_extent * u (u = 0 is the box centre; |u| ~ 1 is its edge plus this margin),
+    so x, y start near the motion whatever its global position, and yaw = pi * u_yaw."""
+    min_half_extent: float = 0.3
+    """Lower bound (metres) on the box half-extent, so a motion that barely moves still gets room to search."""
+    learning_rate: float = 3e-3
+    """Adam step size of the generator."""
+    epochs: int = 8
+    """Gradient steps on each window's batch (one sample per env)."""
+    clip_epsilon: float = 0.2
+    """PPO ratio clip of the generator's surrogate."""
+    entropy_coef: float = 0.01
+    """Bonus on the categorical's entropy, so the object choice does not collapse before the controller can tell objects apart."""
+    baseline_rate: float = 0.1
+    """Advantage = return - b_m, with b_m a running mean per motion updated b += rate * (mean return - b)."""
+    max_grad_norm: float = 1.0
+    """Global-norm gradient clip."""
+
+
+@dataclass(frozen=True)
+class FrameValueConfig:
+    """The frame value network V_phi(p_t, c_t) of Eq. (3)."""
+
+    hidden_sizes: tuple[int, ...] = (256, 128, 64)
+    """Hidden widths (paper: [256, 128, 64])."""
+    learning_rate: float = 1e-3
+    """Adam step size."""
+    steps: int = 200
+    """Full-batch Adam steps per training round (every ``frame_value_interval`` controller updates)."""
+    decay: float = 0.5
+    """Collected targets are kept as per-(frame, c) sums; each round multiplies the old sums by this,
+    so V_phi follows the improving critic instead of its early estimates."""
+
+
+@dataclass(frozen=True)
+class PriorConfig:
+    """Pose priors from clustered contact pelvis poses (Eq. 5)."""
+
+    alpha: float = 2.0
+    """Penalty weight: R = R_track - alpha * ||q - q_bar||^2 (the paper's '+ alpha' with alpha < 0). R_track is
+    normalised to [0, 1] (see contact_gate), so alpha = 2 makes a 0.3 m miss cost 0.18, a large share of
+    a good return but smaller than what a working seat gains over no seat."""
+    yaw_scale: float = 0.3
+    """Metres per radian of heading error in the distance (and in the clustering features)."""
+    distance_threshold: float = 0.6
+    """Agglomerative clustering (average linkage) merges clusters closer than this (metres)."""
+    min_cluster_fraction: float = 0.1
+    """Clusters with fewer than this fraction of the contact frames are dropped as noise."""
+    min_contact_frames: int = 5
+    """A motion with fewer contact-labelled frames than this gets no prior (and keeps all slots)."""
+    max_cluster_frames: int = 2000
+    """Evenly subsample more contact frames than this before clustering (quadratic cost)."""
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    """One layout-generation run: which clips, objects, variant, and every setting of the loop."""
+
+    motions: tuple[str, ...] = ("proc:sit:0.45",)
+    """Motion files (.npy ASE / .npz project) or procedural specs ``proc:KIND:HEIGHT[:SEED]``."""
+    objects: str = "builtin"
+    """Object set: 'builtin' (the 32-object catalogue) or a folder of object JSON files."""
+    variant: str = "full"
+    """Ablation variant, one of ablations.variants.VARIANTS."""
+    crop: str = "auto"
+    """'auto': crop real clips to their interaction window; 'none': whole clips."""
+    fps: float = 30.0
+    """Control rate the motions are resampled to."""
+    preset: str = "smoke"
+    """smoke (2-core CPU, minutes) or paper (GPU scale)."""
+    seed: int = 0
+    """Seed of the controller, the generator and the run folder name."""
+    hold_steps: int = 512
+    """Control steps each sampled layout is held before it is scored and resampled (paper: 512)."""
+    frame_value_interval: int = 32
+    """Controller updates between frame value trainings (and pseudo label / prior refreshes) (paper: 32)."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """Tracking environment settings."""
+    ppo: PPOConfig = field(default_factory=lambda: ppo_preset("smoke"))
+    """Controller PPO settings (filled from ``preset`` by :func:`resolve_config`)."""
+    generator: GeneratorConfig = field(default_factory=GeneratorConfig)
+    """Scene layout generator."""
+    frame_value: FrameValueConfig = field(default_factory=FrameValueConfig)
+    """Frame value network."""
+    prior: PriorConfig = field(default_factory=PriorConfig)
+    """Pose priors."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    """Evaluation of the final most probable layout."""
+
+    def validate(self) -> None:
+        """One-line errors for settings that cannot run (before anything compiles)."""
+        from ablations.variants import get_variant
+
+        get_variant(self.variant)
+        require(self.hold_steps >= 1, f"hold_steps={self.hold_steps} must be >= 1")
+        require(self.frame_value_interval >= 1, f"frame_value_interval={self.frame_value_interval} must be >= 1")
+        require(self.env.num_slots >= 1, "layout generation needs env.num_slots >= 1 (the generator fills the slots)")
+        require(self.env.layout_mode == "hold", "layout generation needs env.layout_mode=hold (the generator sets the layouts)")
+        require(len(self.generator.hidden_sizes) >= 1 and len(self.frame_value.hidden_sizes) >= 1,
+                "generator.hidden_sizes and frame_value.hidden_sizes must be non-empty")
+        require(self.generator.epochs >= 1 and self.frame_value.steps >= 1, "generator.epochs and frame_value.steps must be >= 1")
+        require(0.0 <= self.frame_value.decay <= 1.0, f"frame_value.decay={self.frame_value.decay} must be in [0, 1]")
+        require(self.prior.alpha >= 0, f"prior.alpha={self.prior.alpha} is a penalty weight and must be >= 0")
+        require(self.prior.distance_threshold > 0, "prior.distance_threshold must be > 0")
+        require(self.generator.placement_margin >= 0 and self.generator.min_half_extent > 0,
+                "generator.placement_margin must be >= 0 and generator.min_half_extent > 0")
+        self.ppo.validate()
+
+
+# Per preset: the loop sizes that differ from the paper's (smoke must finish in minutes on 2 CPU cores).
+PRESET_LOOP = {
+    "smoke": {"hold_steps": 8, "frame_value_interval": 2,
+              "ppo": {"num_envs": 8, "unroll_length": 4, "num_minibatches": 2, "update_epochs": 1,
+                      "num_timesteps": 8 * 4 * 6, "log_interval": 1, "checkpoint_interval": 3},
+              "frame_value": {"steps": 20}},
+    "paper": {},
+}
+
+
+def resolve_config(config: LayoutConfig, num_objects: int) -> LayoutConfig:
+    """Fill the PPO settings from the preset, with the loop sizes of that preset and the run's seed/slots."""
+    if config.preset not in PRESET_LOOP:
+        raise InferactError(f"unknown preset {config.preset!r}; use one of {', '.join(PRESET_LOOP)}")
+    loop = dict(PRESET_LOOP[config.preset])
+    ppo = ppo_preset(config.preset).replace(**loop.pop("ppo", {}))
+    fv = dataclasses.replace(config.frame_value, **loop.pop("frame_value", {}))
+    network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=num_objects)
+    ppo = dataclasses.replace(ppo, seed=config.seed, network=network)
+    return dataclasses.replace(config, ppo=ppo, frame_value=fv, **loop)

@@ -1,0 +1,128 @@
+"""Pose priors (Eq. 5): clusters of the pelvis poses of contact frames, and the distance of a placement to them.
+
+The pelvis pose of a frame is (x, y, heading). Heading is the direction the pelvis faces (its local
++x projected on the floor); when the pelvis lies (local +x within 30 deg of vertical) the heading is
+ill-defined and such frames only constrain position: a cluster of mostly lying frames has yaw weight 0.
+
+Frames labelled contact are clustered by agglomerative clustering (average linkage, a distance
+threshold in metres) on (x, y, s cos h, s sin h) with s = ``yaw_scale`` metres per radian; small
+clusters are dropped; the rest, largest first, are the priors q_bar and their number sets L.
+
+A placement q is not compared with q_bar directly (the object origin is not where the pelvis
+goes): its *support point* (origin + R(yaw) ObjectSpec.support_center) is compared with the
+pelvis xy, and its front direction (object +y rotated by yaw, where a sitter faces) with the pelvis
+heading: d^2 = |s - p|^2 + w (yaw_scale * wrap(yaw + pi/2 - h))^2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+import numpy as np
+
+from inferact.layout.config import PriorConfig
+from inferact.layout.frame_value import _quat_to_matrix
+
+UPRIGHT_MIN_HORIZONTAL = 0.5
+"""|horizontal part| of the pelvis +x axis above which the heading counts (cos 60 deg from vertical)."""
+
+
+@dataclass(frozen=True)
+class PosePriors:
+    """Priors of one motion, largest cluster first."""
+
+    centres: np.ndarray
+    """(K, 3) x, y, heading (radians)."""
+    yaw_weight: np.ndarray
+    """(K,) 1 where the heading is meaningful (upright sitting), 0 for lying clusters."""
+    sizes: np.ndarray
+    """(K,) frames in each cluster."""
+
+    @property
+    def count(self) -> int:
+        return int(len(self.centres))
+
+    def to_dict(self) -> dict:
+        return {"centres": self.centres.tolist(), "yaw_weight": self.yaw_weight.tolist(), "sizes": self.sizes.tolist()}
+
+
+def empty_priors() -> PosePriors:
+    return PosePriors(np.zeros((0, 3), np.float32), np.zeros((0,), np.float32), np.zeros((0,), np.int64))
+
+
+def pelvis_poses(qpos: np.ndarray, body_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((T, 3) pelvis x, y, heading; (T,) bool upright) of a clip."""
+    forward = _quat_to_matrix(np.asarray(qpos)[:, 3:7])[:, :, 0]
+    horizontal = np.linalg.norm(forward[:, :2], axis=1)
+    heading = np.arctan2(forward[:, 1], forward[:, 0])
+    xy = np.asarray(body_pos)[:, 0, :2]
+    return np.concatenate([xy, heading[:, None]], axis=1), horizontal > UPRIGHT_MIN_HORIZONTAL
+
+
+def _features(poses: np.ndarray, upright: np.ndarray, yaw_scale: float) -> np.ndarray:
+    s = yaw_scale * upright.astype(np.float64)
+    return np.stack([poses[:, 0], poses[:, 1], s * np.cos(poses[:, 2]), s * np.sin(poses[:, 2])], axis=1)
+
+
+def cluster_contact_poses(poses: np.ndarray, upright: np.ndarray, labels: np.ndarray, config: PriorConfig) -> PosePriors:
+    """Cluster the pelvis poses of the frames where ``labels`` is true (see the module docstring)."""
+    from sklearn.cluster import AgglomerativeClustering
+
+    idx = np.flatnonzero(np.asarray(labels, bool))
+    if len(idx) < config.min_contact_frames:
+        return empty_priors()
+    if len(idx) > config.max_cluster_frames:
+        idx = idx[np.linspace(0, len(idx) - 1, config.max_cluster_frames).round().astype(int)]
+    p, up = np.asarray(poses, np.float64)[idx], np.asarray(upright, bool)[idx]
+    feats = _features(p, up, config.yaw_scale)
+    if len(idx) == 1:
+        assign = np.zeros(1, int)
+    else:
+        assign = AgglomerativeClustering(n_clusters=None, distance_threshold=config.distance_threshold,
+                                         linkage="average").fit_predict(feats)
+    centres, weights, sizes = [], [], []
+    for k in np.unique(assign):
+        members = assign == k
+        if members.sum() < max(1, config.min_cluster_fraction * len(idx)):
+            continue
+        upr = up[members]
+        heading = p[members, 2][upr] if upr.any() else p[members, 2]
+        yaw = float(np.arctan2(np.sin(heading).mean(), np.cos(heading).mean()))
+        centres.append([*p[members, :2].mean(0), yaw])
+        weights.append(1.0 if upr.mean() > 0.5 else 0.0)
+        sizes.append(int(members.sum()))
+    if not centres:
+        return empty_priors()
+    order = np.argsort(-np.asarray(sizes), kind="stable")
+    return PosePriors(np.asarray(centres, np.float32)[order], np.asarray(weights, np.float32)[order],
+                      np.asarray(sizes)[order])
+
+
+def prior_arrays(priors: list[PosePriors], num_slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per motion, the first ``num_slots`` priors as arrays: centres (M, L, 3), yaw weights (M, L), counts (M,)."""
+    M = len(priors)
+    centres = np.zeros((M, num_slots, 3), np.float32)
+    weights = np.zeros((M, num_slots), np.float32)
+    counts = np.zeros((M,), np.int32)
+    for m, pr in enumerate(priors):
+        k = min(pr.count, num_slots)
+        centres[m, :k], weights[m, :k], counts[m] = pr.centres[:k], pr.yaw_weight[:k], k
+    return centres, weights, counts
+
+
+def support_points(ids, placements, support_centers):
+    """(B, L, 2) world xy of each placed object's support centre (origin + R(yaw) support_center)."""
+    sc = jnp.asarray(support_centers)[jnp.maximum(ids, 0)]
+    c, s = jnp.cos(placements[..., 2]), jnp.sin(placements[..., 2])
+    x = placements[..., 0] + c * sc[..., 0] - s * sc[..., 1]
+    y = placements[..., 1] + s * sc[..., 0] + c * sc[..., 1]
+    return jnp.stack([x, y], axis=-1)
+
+
+def prior_sq_distance(ids, placements, centres, yaw_weight, support_centers, yaw_scale: float):
+    """(B, L) ||q - q_bar||^2 as defined in the module docstring (centres (B, L, 3), yaw_weight (B, L))."""
+    d_xy = jnp.sum(jnp.square(support_points(ids, placements, support_centers) - centres[..., :2]), axis=-1)
+    front = placements[..., 2] + jnp.pi / 2
+    d_yaw = (front - centres[..., 2] + jnp.pi) % (2 * jnp.pi) - jnp.pi
+    return d_xy + yaw_weight * jnp.square(yaw_scale * d_yaw)
