@@ -7,7 +7,13 @@ its own, then yawed and moved to a seed-dependent place; the motion carries
 its support object in ``layout`` and per-frame ``contact_gt`` labels.
 
 Status: "sit" and "lie" are generated; "vault" is validated but raises
-InferactError (not implemented yet).
+InferactError (not implemented yet; the step-over generator in
+:mod:`inferact.motion.procedural_vault` does not pass the plausibility checks yet).
+
+Vault heights are limited to 0.15-0.40 m: the vault is a step-over (one foot at a
+time onto the box top and down the far side); a higher box cannot be stepped onto
+with the stance ankle and knee inside their ranges and the CoM over the stance foot,
+and would need a hands-on vault, which this generator does not do.
 
 Category rule for seats (:func:`inferact.motion.procedural_sit.seat_category`):
 "stool" below 0.3 m (footstool) and above 0.55 m (high stool), "chair" in
@@ -23,7 +29,7 @@ from inferact.motion.derive import motion_from_qpos
 from inferact.motion.ik import quat_mul
 from inferact.motion.motion import GroundTruthObject, Motion
 
-HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.2, 0.6)}
+HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.15, 0.4)}
 """Supported support heights (metres) per kind."""
 PLACEMENT_RADIUS = 2.0  # object centre within this square half-width of the origin
 
