@@ -127,6 +127,9 @@ class PPOConfig:
     checkpoint_env_state: bool = True
     """Save the envs' physics state too, so a resumed run continues bit-for-bit; without it
     a resume starts from freshly reset envs."""
+    devices: int | None = None
+    """Local devices to split the envs over, data-parallel (None: every visible device);
+    num_envs must be a multiple of it. Results keep their structure for any count."""
     network: NetworkConfig = field(default_factory=NetworkConfig)
     """Policy/critic shape."""
 
@@ -160,6 +163,8 @@ class PPOConfig:
         require(self.obs_clip > 0, f"ppo obs_clip={self.obs_clip} must be > 0")
         require(self.max_train_seconds is None or self.max_train_seconds > 0,
                 f"ppo max_train_seconds={self.max_train_seconds} must be positive or None")
+        require(self.devices is None or int(self.devices) >= 1,
+                f"ppo devices={self.devices} must be a positive integer or None (all visible devices)")
         self.network.validate()
 
     def to_dict(self) -> dict:

@@ -5,7 +5,9 @@ vmapped env) + GAE + ``update_epochs x num_minibatches`` Adam steps + the
 observation-normaliser update, all inside ONE ``jax.jit`` with the train
 state donated, so nothing leaves the device between iterations. Every rollout
 array keeps the env batch as its leading axis (after the time axis in the
-scan output) so a later data-parallel version can shard it over a device mesh.
+scan output), which is the axis :mod:`inferact.rl.sharding` splits over the
+devices (``config.devices``; all visible by default): env state and rollouts
+sharded, parameters replicated, gradients averaged by the SPMD partitioner.
 
 Env protocol: see :mod:`inferact.rl.types`. Time-limit ends
 (``info["truncation"]``) are masked out of GAE (the env auto-resets, so the
@@ -36,6 +38,7 @@ from flax import struct
 
 from inferact.errors import require
 from inferact.rl import checkpoint as ckpt
+from inferact.rl import sharding
 from inferact.rl.config import PPOConfig
 from inferact.rl.networks import ModelParams, PPONetworks, make_ppo_networks
 from inferact.rl.normalizer import NormalizerState, init_normalizer, update_normalizer
@@ -150,13 +153,15 @@ def make_optimizer(config: PPOConfig) -> optax.GradientTransformation:
 
 
 def init_train_state(env, networks: PPONetworks, config: PPOConfig) -> TrainState:
-    """Fresh parameters, optimiser state, normaliser and reset envs."""
+    """Fresh parameters, optimiser state, normaliser and reset envs, placed on the
+    config's device mesh (envs split over the devices, the rest replicated)."""
+    mesh = sharding.mesh_for_config(config)
     key = jax.random.PRNGKey(config.seed)
     key, k_init, k_env = jax.random.split(key, 3)
     policy_params, value_params = networks.init(k_init)
     opt_state = make_optimizer(config).init({"policy": policy_params, "value": value_params})
-    env_keys = jax.random.split(k_env, config.num_envs)
-    env_state = jax.jit(jax.vmap(env.reset))(env_keys)
+    env_keys = jax.device_put(jax.random.split(k_env, config.num_envs), sharding.env_sharding(mesh))
+    env_state = jax.jit(sharding.per_env(jax.vmap(env.reset), mesh))(env_keys)
     zeros = jnp.zeros((config.num_envs,), jnp.float32)
     state = TrainState(
         policy_params=policy_params, value_params=value_params, opt_state=opt_state,
@@ -164,8 +169,9 @@ def init_train_state(env, networks: PPONetworks, config: PPOConfig) -> TrainStat
         episode=EpisodeTracker(episode_return=zeros, length=zeros),
         rng=key, step=jnp.zeros((), jnp.int32),
     )
+    state = sharding.place_train_state(state, mesh)
     # Distinct buffers for every leaf: the iteration donates its input, and XLA refuses
-    # to donate one buffer twice (shared zeros, aliased jit outputs).
+    # to donate one buffer twice (shared zeros, aliased jit outputs). Copies keep the sharding.
     return jax.tree_util.tree_map(lambda x: jnp.array(x, copy=True), state)
 
 
@@ -179,11 +185,15 @@ def make_training_iteration(env, networks: PPONetworks, config: PPOConfig,
     """``iteration(train_state) -> (train_state, metrics, extras)``, jitted.
 
     ``metrics`` = {"mean": {...} averaged over the iteration, "episode_sum": {...}
-    summed over episodes that ended in it, "episode_count": n}.
+    summed over episodes that ended in it, "episode_count": n}. The input state is
+    first placed on the config's mesh (a no-op when it already is, e.g. the output of
+    :func:`init_train_state` or of the previous iteration), so states edited by hooks
+    or loaded from checkpoints can be passed as they are.
     """
     cfg = config
+    mesh = sharding.mesh_for_config(cfg)
     optimizer = make_optimizer(cfg)
-    v_step = jax.vmap(env.step)
+    v_step = sharding.per_env(jax.vmap(env.step), mesh)
     num_envs, unroll = cfg.num_envs, cfg.unroll_length
 
     def rollout_step(carry, key):
@@ -196,16 +206,18 @@ def make_training_iteration(env, networks: PPONetworks, config: PPOConfig,
         ep_return = episode.episode_return + nxt.reward
         ep_length = episode.length + 1.0
         ended = nxt.done
+        # Per env here, summed after the scan: a sum over the sharded env axis inside the
+        # scan would be a cross-device all-reduce on every rollout step.
         finished = {
-            "return": jnp.sum(ep_return * ended),
-            "length": jnp.sum(ep_length * ended),
-            **{f"final_{k}": jnp.sum(v.astype(jnp.float32) * ended) for k, v in nxt.metrics.items()},
+            "return": ep_return * ended,
+            "length": ep_length * ended,
+            **{f"final_{k}": v.astype(jnp.float32) * ended for k, v in nxt.metrics.items()},
         }
         episode = EpisodeTracker(episode_return=ep_return * (1.0 - ended), length=ep_length * (1.0 - ended))
         transition = Transition(obs=obs, action=action, log_prob=log_prob, reward=nxt.reward,
                                 done=nxt.done, truncation=nxt.info["truncation"].astype(jnp.float32),
                                 metrics=nxt.metrics, info=nxt.info)
-        return (nxt, episode, params), (transition, finished, jnp.sum(ended))
+        return (nxt, episode, params), (transition, finished, ended)
 
     def loss_fn(params, normalizer, batch):
         model = ModelParams(normalizer=normalizer, policy=params["policy"], value=params["value"])
@@ -245,9 +257,7 @@ def make_training_iteration(env, networks: PPONetworks, config: PPOConfig,
 
     def epoch(carry, key):
         params, opt_state, normalizer, data = carry
-        perm = jax.random.permutation(key, cfg.batch_size)
-        shuffled = jax.tree_util.tree_map(
-            lambda x: jnp.take(x, perm, axis=0).reshape(cfg.num_minibatches, cfg.minibatch_size, *x.shape[1:]), data)
+        shuffled = sharding.shuffle_into_minibatches(data, key, cfg.num_minibatches, mesh)
         (params, opt_state, _), stats = jax.lax.scan(minibatch_step, (params, opt_state, normalizer), shuffled)
         return (params, opt_state, normalizer, data), stats
 
@@ -268,7 +278,8 @@ def make_training_iteration(env, networks: PPONetworks, config: PPOConfig,
         (opt_params, opt_state, _, _), sgd_stats = jax.lax.scan(
             epoch, (opt_params, ts.opt_state, ts.normalizer, data), jax.random.split(k_sgd, cfg.update_epochs))
         # Normaliser updated after the SGD so the update's ratios use the rollout's normaliser.
-        normalizer = update_normalizer(ts.normalizer, trans.obs) if cfg.normalize_observations else ts.normalizer
+        # Env-major samples: a (T, B) -> T*B merge would gather the env-sharded axis onto every device.
+        normalizer = update_normalizer(ts.normalizer, data["obs"]) if cfg.normalize_observations else ts.normalizer
         metrics_mean = {
             "rollout/reward": jnp.mean(trans.reward),
             "rollout/done": jnp.mean(trans.done),
@@ -290,7 +301,14 @@ def make_training_iteration(env, networks: PPONetworks, config: PPOConfig,
                             rng=key, step=ts.step + 1)
         return new_ts, metrics, extras
 
-    return jax.jit(iteration, donate_argnums=(0,) if donate else ())
+    jitted = jax.jit(iteration, donate_argnums=(0,) if donate else ())
+
+    def placed_iteration(ts: TrainState):
+        return jitted(sharding.place_train_state(ts, mesh))
+
+    placed_iteration.jitted = jitted
+    placed_iteration.mesh = mesh
+    return placed_iteration
 
 
 def summarize_metrics(window: list[dict]) -> dict:
@@ -312,6 +330,7 @@ def check_env(env, config: PPOConfig) -> None:
     for attr in ("reset", "step", "observation_size", "action_size"):
         require(hasattr(env, attr), f"env {type(env).__name__} lacks {attr!r}; it must follow the inferact.rl.types env protocol")
     config.validate()
+    sharding.mesh_for_config(config)  # device count vs num_envs
     # Trace (not compile) one reset to check the state's shape against the protocol.
     shape = jax.eval_shape(env.reset, jax.random.PRNGKey(0))
     name = type(env).__name__
@@ -342,11 +361,12 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
     require(not resume or checkpoint_dir is not None, "resume needs a checkpoint directory; pass checkpoint_dir/--out")
     start = time.perf_counter()
     ts = init_train_state(env, networks, config)
+    iteration_fn = make_training_iteration(env, networks, config, rollout_extras_fn)
     if resume:
         latest = ckpt.latest_checkpoint(checkpoint_dir)
         if latest is not None:
-            ts = ckpt.load_checkpoint(latest, ts)
-    iteration_fn = make_training_iteration(env, networks, config, rollout_extras_fn)
+            # Checkpoints hold gathered host arrays; re-shard onto this run's mesh.
+            ts = sharding.place_train_state(ckpt.load_checkpoint(latest, ts), iteration_fn.mesh)
     iteration = int(ts.step)
     result = TrainResult(train_state=ts, networks=networks, config=config)
     window: list[dict] = []
@@ -363,7 +383,7 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
             window_iters += 1
         window.append(metrics)
         if iteration_hook is not None:
-            ts = iteration_hook(ts, extras, metrics)
+            ts = iteration_hook(ts, extras, metrics)  # the next call re-places edited leaves
         out_of_time = config.max_train_seconds is not None and time.perf_counter() - start >= config.max_train_seconds
         last = iteration >= config.num_iterations or out_of_time
         env_steps = iteration * config.batch_size
