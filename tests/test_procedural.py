@@ -215,10 +215,77 @@ def test_planar_leg_ik_matches_forward_kinematics():
         (dict(kind="sit", height=0.4, fps=0), "fps must be > 0"),
         (dict(kind="sit", height=0.4, fps=-30), "fps must be > 0"),
         (dict(kind="sit", height="tall"), "must be numbers"),
-        (dict(kind="vault", height=0.4), "not implemented yet"),
+        (dict(kind="vault", height=0.35), "outside the supported range"),
+        (dict(kind="vault", height=0.1), "outside the supported range"),
     ],
 )
 def test_bad_input_raises_one_line_error(kwargs, match):
     with pytest.raises(InferactError, match=match) as err:
         synthesize(**kwargs)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("height,seed", [(0.15, 0), (0.15, 1), (0.22, 0), (0.3, 0), (0.3, 1)])
+def test_vault_is_physically_plausible(height, seed):
+    m = synthesize("vault", height, seed)
+    q, obj, contact = m.qpos, m.layout[0], m.contact_gt
+    assert m.name == f"vault_h{height:.2f}_s{seed}"
+    assert 10.0 <= m.duration <= 13.0
+    assert obj.category == "other" and obj.support_height == pytest.approx(height)
+    assert contact.dtype == bool and 0.2 < contact.mean() < 0.8
+    np.testing.assert_array_equal(m.contact, contact)
+    j = q[:, 7:]
+    assert np.all(j >= sk.DOF_LOW - 1e-9) and np.all(j <= sk.DOF_HIGH + 1e-9)
+    assert pc.support_penetration(q, obj).max() <= TOL
+    assert pc.floor_penetration(q).max() <= TOL
+    acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
+    assert acc[:, :3].max() < 5.0, acc[:, :3].max()
+    assert acc[:, 3:].max() < 35.0, acc[:, 3:].max()
+    # stance, flat and toe-rolled (pivoting on the sole's front edge): no sliding
+    soles = pc.foot_soles(q)
+    flat = pc.foot_stance(soles, m.fps, (0.0, height))
+    assert flat.mean() > 0.5
+    assert pc.foot_sliding(soles, flat) < TOL
+    rolling = pc.rolling_stance(soles, m.fps, (0.0, height))
+    front = pc.front_edge(soles)
+    assert pc.foot_sliding(np.repeat(front[:, :, None], 4, axis=2), rolling) < TOL
+    assert rolling.any(axis=1).all()  # always at least one foot down
+    # in contact frames a foot stands on the box top (lowest sole corner within TOL), inside its footprint
+    lowest = soles[..., 2].min(axis=-1)
+    local = _box_local(soles, obj)
+    w, d, _ = obj.size
+    inside = (np.abs(local[..., 0]) < w / 2).all(-1) & (np.abs(local[..., 1]) < d / 2).all(-1)
+    on_top = (np.abs(lowest - height) <= TOL) & rolling & inside
+    assert on_top[contact].any(axis=1).all()
+    # off the box no foot is near the top height (it starts and ends on the floor)
+    assert np.all(lowest[:5] < TOL) and np.all(lowest[-5:] < TOL)
+    # balanced: the CoM stays over (or within 3 cm of) the support polygon
+    assert pc.rolling_support_margin(q, soles, rolling, (0.0, height)).min() > -0.03
+
+
+def test_vault_crosses_the_box():
+    m = synthesize("vault", 0.25, 3)
+    obj = m.layout[0]
+    pelvis = _box_local(m.qpos[:, :3], obj)
+    # walks along the box's +y (object frame) from before its near face to beyond its far face
+    assert pelvis[0, 1] < -obj.size[1] / 2 and pelvis[-1, 1] > obj.size[1] / 2
+    assert np.abs(pelvis[:, 0]).max() < obj.size[0] / 2
+
+
+def test_vault_smooth_at_a_high_frame_rate():
+    m = synthesize("vault", 0.2, 1, fps=120.0)
+    acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
+    assert acc[:, :3].max() < 5.0 and acc[:, 3:].max() < 35.0
+
+
+def test_vault_deterministic_seed_dependent_and_fast():
+    import time
+
+    t0 = time.perf_counter()
+    a = synthesize("vault", 0.25, 5)
+    assert time.perf_counter() - t0 < 2.0
+    b, c = synthesize("vault", 0.25, 5), synthesize("vault", 0.25, 6)
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    assert a.layout == b.layout
+    assert (a.layout[0].x, a.layout[0].yaw) != (c.layout[0].x, c.layout[0].yaw)
+    assert np.hypot(a.layout[0].x, a.layout[0].y) < 3.0

@@ -6,14 +6,12 @@ generated in a heading frame (see :mod:`inferact.motion.ik`) by a module of
 its own, then yawed and moved to a seed-dependent place; the motion carries
 its support object in ``layout`` and per-frame ``contact_gt`` labels.
 
-Status: "sit" and "lie" are generated; "vault" is validated but raises
-InferactError (not implemented yet; the step-over generator in
-:mod:`inferact.motion.procedural_vault` does not pass the plausibility checks yet).
-
-Vault heights are limited to 0.15-0.40 m: the vault is a step-over (one foot at a
-time onto the box top and down the far side); a higher box cannot be stepped onto
-with the stance ankle and knee inside their ranges and the CoM over the stance foot,
-and would need a hands-on vault, which this generator does not do.
+Vault heights are limited to 0.15-0.30 m: the vault is a step-over (one foot at a
+time onto the box top and down the far side, :mod:`inferact.motion.procedural_vault`).
+Above 0.3 m the trailing (left) shin, driven forward as that foot lifts off the floor,
+cuts more than 2 cm into the box's near edge (2.1-2.5 cm at 0.35 m, 5.5 cm at 0.4 m,
+however far back the feet start); a higher box needs a hands-on vault or a
+knee-up trailing swing, which this generator does not do.
 
 Category rule for seats (:func:`inferact.motion.procedural_sit.seat_category`):
 "stool" below 0.3 m (footstool) and above 0.55 m (high stool), "chair" in
@@ -29,18 +27,22 @@ from inferact.motion.derive import motion_from_qpos
 from inferact.motion.ik import quat_mul
 from inferact.motion.motion import GroundTruthObject, Motion
 
-HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.15, 0.4)}
+HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.15, 0.3)}
 """Supported support heights (metres) per kind."""
 PLACEMENT_RADIUS = 2.0  # object centre within this square half-width of the origin
 
 
-IMPLEMENTED = ("sit", "lie")
+IMPLEMENTED = ("sit", "lie", "vault")
 """Kinds with a generator (each kind of HEIGHT_RANGES not listed here raises InferactError)."""
 
 
 def _generator(kind: str):
     if kind not in IMPLEMENTED:
         raise InferactError(f"procedural motion {kind!r} is not implemented yet (available: {', '.join(IMPLEMENTED)}); use kind 'sit' or load a clip")
+    if kind == "vault":
+        from inferact.motion.procedural_vault import vault_motion
+
+        return vault_motion
     if kind == "lie":
         from inferact.motion.procedural_lie import lie_motion
 

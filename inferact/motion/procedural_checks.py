@@ -176,3 +176,60 @@ def com_support_margin(qpos: np.ndarray, soles: np.ndarray, feet: np.ndarray) ->
         # hull.equations: n . x + c <= 0 inside, n unit
         out[t] = float(np.min(-(hull.equations[:, :2] @ com[t] + hull.equations[:, 2])))
     return out
+
+
+def rolling_stance(soles: np.ndarray, fps: float, support_heights=(0.0,), height_tol=0.02, speed_tol=0.1) -> np.ndarray:
+    """Stance mask (T, 2) that includes toe roll: the lowest sole corner within ``height_tol`` of the
+    floor or a support top and the sole's front edge (the roll's pivot) nearly static."""
+    lowest = soles[..., 2].min(-1)
+    on_surface = np.zeros(lowest.shape, bool)
+    for h in support_heights:
+        on_surface |= np.abs(lowest - h) < height_tol
+    front = front_edge(soles)
+    speed = np.zeros(lowest.shape)
+    speed[1:-1] = np.linalg.norm(front[2:, :, :2] - front[:-2, :, :2], axis=-1) * fps / 2
+    speed[0], speed[-1] = speed[1], speed[-2]
+    return on_surface & (speed < speed_tol)
+
+
+def front_edge(soles: np.ndarray) -> np.ndarray:
+    """Midpoint (T, 2, 3) of each sole's front edge (corners 2 and 3 of :func:`foot_soles`)."""
+    return soles[:, :, 2:].mean(axis=2)
+
+
+def rolling_support_margin(qpos: np.ndarray, soles: np.ndarray, stance: np.ndarray, support_heights=(0.0,), height_tol=0.02) -> np.ndarray:
+    """Signed distance (T,) of the CoM's floor projection to the support polygon; positive = inside.
+
+    The polygon is the convex hull of the sole corners of the stance feet that touch a surface
+    (within ``height_tol`` of the floor or a support top), so a toe-rolled foot supports only along
+    its front edge; a degenerate polygon (an edge) gives minus the distance to it.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    com = centre_of_mass(qpos)[:, :2]
+    heights = np.asarray(support_heights, float)
+    out = np.full(len(qpos), -np.inf)
+    for t in range(len(qpos)):
+        pts = []
+        for k in range(2):
+            if not stance[t, k]:
+                continue
+            z = soles[t, k, :, 2]
+            surface = heights[np.argmin(np.abs(heights - z.min()))]
+            pts.append(soles[t, k, np.abs(z - surface) < height_tol, :2])
+        pts = np.concatenate(pts) if pts else np.zeros((0, 2))
+        if len(pts) == 0:
+            continue
+        try:
+            eq = ConvexHull(pts).equations
+            inside = float(np.min(-(eq[:, :2] @ com[t] + eq[:, 2])))
+            if inside > 0:
+                out[t] = inside
+                continue
+        except (QhullError, ValueError):
+            pass
+        a, b = pts[:, None], pts[None]
+        ab = b - a
+        u = np.clip(np.einsum("ijk,ijk->ij", com[t] - a, ab) / np.maximum(np.einsum("ijk,ijk->ij", ab, ab), 1e-12), 0, 1)
+        out[t] = -float(np.linalg.norm(com[t] - (a + u[..., None] * ab), axis=-1).min())
+    return out

@@ -19,6 +19,9 @@ centre of mass stays over the stance foot).
   over the stance foot in single support (laterally 3 cm inside its sole). Legs are
   solved by a 3-D analytic IK (hip roll for the lateral offset, the sagittal 2-link
   chain, ankle Euler angles for a flat or toe-rolled foot).
+* Swing legs: a swinging foot's hip-ankle distance is soft-limited below full extension
+  (:func:`swing_reach`) and its ankle joints follow a C2 quintic between their planted
+  values at lift-off and landing, so neither the knee nor the ankle snaps.
 * Height: the pelvis height is keyed at each phase boundary to the highest value
   that keeps every planted ankle within REACH, and min-jerk in between.
 """
@@ -36,7 +39,8 @@ from inferact.motion.motion import GroundTruthObject
 
 BOX_WIDTH, BOX_DEPTH = 0.5, 0.8  # across the walk (object x) and along it (object y), metres
 STAND_HIP = ik.THIGH + ik.SHIN - 0.012  # standing hip height above the ankle (soft knees)
-REACH = ik.THIGH + ik.SHIN - 0.02  # hip-ankle distance kept below full extension on planted feet
+REACH = ik.THIGH + ik.SHIN - 0.035  # hip-ankle distance kept below full extension on planted feet
+SWING_REACH = ik.THIGH + ik.SHIN - 0.015  # soft limit of a swinging leg's hip-ankle distance
 FOOT_Y = 0.08  # lateral ankle offset of each foot from the walk line
 COM_INSIDE_Y = 0.03  # single-support CoM target this far inside the stance sole centre line
 TOE = np.array([0.045 + 0.0885, -ik.ANKLE_HEIGHT])  # front sole edge (x, z) in the foot frame
@@ -124,7 +128,20 @@ def _centre_of_mass(qpos: np.ndarray) -> np.ndarray:
     return out
 
 
-def _assemble(root, pitch, lean, feet, foot_pitch):
+def swing_reach(hip: np.ndarray, ankle: np.ndarray, swinging: np.ndarray) -> np.ndarray:
+    """Ankle targets (T, 3) with a swinging foot's hip-ankle distance soft-limited below full extension.
+
+    Near full extension the knee angle changes without bound per unit of leg length, so a swing
+    foot left behind a moving pelvis would snap the knee; its target is pulled towards the hip
+    instead (identity up to REACH, C2 saturation towards SWING_REACH).
+    """
+    d = ankle - hip
+    n = np.linalg.norm(d, axis=-1, keepdims=True)
+    soft = _soft_limit(n, REACH, SWING_REACH)
+    return np.where(swinging[:, None], hip + d * soft / np.maximum(n, 1e-9), ankle)
+
+
+def _assemble(root, pitch, lean, feet, foot_pitch, swinging=None):
     """qpos (T, 35) in the heading frame from the root (hip-level pelvis origin), trunk pitches and feet."""
     T = len(root)
     q = np.zeros((T, sk.QPOS_DIM))
@@ -136,7 +153,8 @@ def _assemble(root, pitch, lean, feet, foot_pitch):
     arms = np.tile(ARMS, (T, 1))
     for k, (side, sign) in enumerate((("right", -1.0), ("left", 1.0))):
         hip = root + np.array([0.0, sign * ik.HIP_Y, 0.0])
-        for name, val in leg_ik(hip, pitch, feet[:, k], foot_pitch[:, k]).items():
+        ankle = feet[:, k] if swinging is None else swing_reach(hip, feet[:, k], swinging[:, k])
+        for name, val in leg_ik(hip, pitch, ankle, foot_pitch[:, k]).items():
             j[:, DOF[f"{side}_{name}"]] = val
         for n, name in enumerate(("shoulder_x", "shoulder_y", "shoulder_z", "elbow")):
             j[:, DOF[f"{side}_{name}"]] = arms[:, 4 * k + n]
@@ -155,15 +173,16 @@ def vault_keyed(height: float, rng: np.random.Generator, fps: float):
     h = float(height)
     near, far = -BOX_DEPTH / 2, BOX_DEPTH / 2
     floor_a, top_a = ik.ANKLE_HEIGHT, h + ik.ANKLE_HEIGHT  # ankle heights of flat feet
-    x_b = near - TOE[0] - rng.uniform(0.03, 0.05)  # both feet before the box, toes 3-5 cm off the edge
+    x_b = near - TOE[0] - rng.uniform(0.10, 0.12) - 0.4 * (h - 0.15)  # toes 10-12 cm (+ 6 at 0.3 m) off the edge
     x_r = near + HEEL + rng.uniform(0.04, 0.06)  # right foot up just past the near edge
     x_l = far - TOE[0] - rng.uniform(0.02, 0.04)  # left foot up near the far edge
     x_a = far + HEEL + rng.uniform(0.02, 0.04)  # right foot down just beyond the far edge
     ry, ly = -FOOT_Y, FOOT_Y
     roll_up = float(np.interp(h, [0.15, 0.4], [0.25, 0.6]))  # toe roll of the left foot before each lift
-    roll_down = float(np.interp(h, [0.15, 0.4], [0.3, 0.75]))
+    roll_down = float(np.interp(h, [0.15, 0.4], [0.3, 0.85]))
+    roll_top = 0.65  # toe roll of the right foot on the top before it steps down
 
-    dur = np.array([0.5, 0.7, 1.5, 1.3, 1.7, 1.0, 1.7, 1.0, 1.5, 0.7]) * rng.uniform(0.95, 1.05, 10)
+    dur = np.array([0.5, 0.7, 1.5, 1.3, 2.0, 1.0, 2.0, 1.0, 1.5, 0.7]) * rng.uniform(0.95, 1.05, 10)
     k = np.concatenate([[0.0], np.cumsum(dur)])
     T = int(round(k[-1] * fps)) + 1
     t = np.arange(T) / fps
@@ -179,16 +198,19 @@ def vault_keyed(height: float, rng: np.random.Generator, fps: float):
     d = np.diff(k)
     # the right heel rises on the top while the weight moves to the left (a trailing flat foot
     # would bend the ankle past its range before the lift)
-    roll_r = ik.keyframe_track(t, [0, k[5] + 0.4 * d[5], k[6], k[7]], [0, 0, roll_up, 0])
+    roll_r = ik.keyframe_track(t, [0, k[5], k[6], k[7]], [0, 0, roll_top, 0])
     r1 = toe_rolled_ankle(np.array([x_r + TOE[0], h]), roll_r)
     on_top = (t >= k[5]) & (t <= k[6])
     feet[on_top, 0] = np.stack([r1[:, 0], np.full(T, ry), r1[:, 1]], -1)[on_top]
     fp[:, 0] = np.where(on_top, roll_r, 0.0)
-    lift_r = toe_rolled_ankle(np.array([x_r + TOE[0], h]), np.array(roll_up))
-    for t0, t1, a, b, p0, carry in ((k[2], k[3], R0, R1, 0.0, (0.3, 0.3)),
-                                    (k[6], k[7], (lift_r[0], ry, lift_r[1]), R2, roll_up, (0.15, 0.35))):
+    lift_r = toe_rolled_ankle(np.array([x_r + TOE[0], h]), np.array(roll_top))
+    # stepping down, the toe-rolled foot still lifts 5 cm before it is carried forward (dragged
+    # forward with a straight leg the knee would snap into flexion)
+    for t0, t1, a, b, p0, carry, lift in ((k[2], k[3], R0, R1, 0.0, (0.3, 0.3), top_a + CLEAR),
+                                          (k[6], k[7], (lift_r[0], ry, lift_r[1]), R2, roll_top, (0.2, 0.35),
+                                           max(top_a + CLEAR, lift_r[1] + 0.05))):
         sel = (t > t0) & (t < t1)
-        feet[sel, 0], fp[sel, 0] = swing(t[sel], t0, t1, a, b, top_a + CLEAR, p0, carry=carry)
+        feet[sel, 0], fp[sel, 0] = swing(t[sel], t0, t1, a, b, lift, p0, carry=carry)
     # the heel rises only once the CoM has left that foot (its support shrinks to the toe edge)
     roll_l = ik.keyframe_track(t, [0, k[3] + 0.4 * d[3], k[4], k[5], k[6] + 0.5 * d[6], k[7], k[8], k[9], k[10]],
                                [0, 0, roll_up, 0, 0, 0.7 * roll_down, roll_down, 0, 0])
@@ -200,11 +222,10 @@ def vault_keyed(height: float, rng: np.random.Generator, fps: float):
     fp[:, 1] = np.where(t < k[9], roll_l, 0.0)
     i4, i8 = np.searchsorted(t, k[4]), np.searchsorted(t, k[8])
     for t0, t1, a, p0, b, lift in ((k[4], k[5], feet[i4, 1], roll_up, L1, top_a + CLEAR + 0.03),
-                                   (k[8], k[9], feet[i8, 1], roll_down, L2, top_a + 0.04)):
+                                   (k[8], k[9], feet[i8, 1], roll_down, L2, top_a + 0.07)):
         sel = (t > t0) & (t < t1)
         # stepping down the toes stay pointed until the landing (a flat foot would over-bend the ankle)
-        feet[sel, 1], fp[sel, 1] = swing(t[sel], t0, t1, a, b, lift, p0, carry=(0.25, 0.35),
-                                         pitch_end=0.5 if t0 == k[4] else 1.0)
+        feet[sel, 1], fp[sel, 1] = swing(t[sel], t0, t1, a, b, lift, p0, carry=(0.2, 0.3), pitch_end=1.0)
 
     # CoM target per key: over the stance foot in single support, min-jerk across double support
     cy_r, cy_l = ry + COM_INSIDE_Y, ly - COM_INSIDE_Y
@@ -227,21 +248,57 @@ def vault_keyed(height: float, rng: np.random.Generator, fps: float):
     planted = _planted_masks(t, k)
     for _ in range(BALANCE_ITERS):
         root[:, 2] = _hip_z(t, k, root, feet, planted, h)
-        q = _assemble(root, pitch, lean, feet, fp)
+        q = _assemble(root, pitch, lean, feet, fp, ~planted)
         com = _centre_of_mass(q)
         root[:, :2] += com_xy - com[:, :2]
     root[:, 2] = _hip_z(t, k, root, feet, planted, h)
-    qpos = _assemble(root, pitch, lean, feet, fp)
-    # a swinging foot keeps flat (or its planned pitch) only while the ankle allows: past
-    # ANKLE_KNEE its pitch follows the shin (a smooth soft limit on ankle_y); the IK is then re-solved
+    qpos = _assemble(root, pitch, lean, feet, fp, ~planted)
+    # a swinging foot's ankle_y is a quintic in time between the planted values at lift-off and
+    # landing (matching angle, velocity and acceleration there): holding the foot flat in the world
+    # instead would make the ankle follow the fast shin swing. Clearance is kept by the lift height.
     for f, side in enumerate(("right", "left")):
-        a_y = qpos[:, 7 + DOF[f"{side}_ankle_y"]]
-        fp[:, f] -= np.where(planted[:, f], 0.0, a_y - _soft_limit(a_y, ANKLE_KNEE, ANKLE_LIMIT))
-    qpos = _assemble(root, pitch, lean, feet, fp)
+        for axis in ("x", "y", "z"):
+            col = 7 + DOF[f"{side}_ankle_{axis}"]
+            qpos[:, col] = _bridge_swings(qpos[:, col], planted[:, f], fps)
     # on the box: from the right foot's landing on the top until the left lifts off it
     contact = (t >= k[3] - 0.5 / fps) & (t <= k[8] + 0.5 / fps)
     box = GroundTruthObject("other", h, 0.0, 0.0, -np.pi / 2, (BOX_WIDTH, BOX_DEPTH, h))
     return qpos, contact, box, k
+
+
+def _quintic_bridge(p0, v0, a0, p1, v1, a1, span, s):
+    """Quintic Hermite on s in [0, 1] over ``span`` seconds with given end values, velocities, accelerations."""
+    v0, v1, a0, a1 = v0 * span, v1 * span, a0 * span**2, a1 * span**2
+    h = [1 - 10 * s**3 + 15 * s**4 - 6 * s**5, s - 6 * s**3 + 8 * s**4 - 3 * s**5, 0.5 * (s**2 - 3 * s**3 + 3 * s**4 - s**5),
+         10 * s**3 - 15 * s**4 + 6 * s**5, -4 * s**3 + 7 * s**4 - 3 * s**5, 0.5 * (s**3 - 2 * s**4 + s**5)]
+    return h[0] * p0 + h[1] * v0 + h[2] * a0 + h[3] * p1 + h[4] * v1 + h[5] * a1
+
+
+def _bridge_swings(x: np.ndarray, planted: np.ndarray, fps: float) -> np.ndarray:
+    """``x`` (T,) with every unplanted run replaced by a C2 quintic bridge between its planted neighbours."""
+    out = x.copy()
+    T = len(x)
+    i = 0
+    while i < T:
+        if planted[i]:
+            i += 1
+            continue
+        j = i
+        while j < T and not planted[j]:
+            j += 1
+        a, b = i - 1, j  # last planted frame before, first after
+        if a < 2 or b > T - 3:
+            i = j
+            continue
+        v0 = (x[a] - x[a - 1]) * fps
+        acc0 = (x[a] - 2 * x[a - 1] + x[a - 2]) * fps**2
+        v1 = (x[b + 1] - x[b]) * fps
+        acc1 = (x[b + 2] - 2 * x[b + 1] + x[b]) * fps**2
+        span = (b - a) / fps
+        s = (np.arange(a, b + 1) - a) / (b - a)
+        out[a : b + 1] = _quintic_bridge(x[a], v0, acc0, x[b], v1, acc1, span, s)
+        i = j
+    return out
 
 
 def _planted_masks(t, k):
