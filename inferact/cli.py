@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "inferact.scene.cli",
     "inferact.viz.cli",
     "inferact.rl.track_cli",
+    "inferact.layout.cli",
     "inferact.harness.bench",
     "baselines.summon.cli",
 )

@@ -153,6 +153,12 @@ def resolve_config(config: LayoutConfig, num_objects: int) -> LayoutConfig:
     loop = dict(PRESET_LOOP[config.preset])
     ppo = ppo_preset(config.preset).replace(**loop.pop("ppo", {}))
     fv = dataclasses.replace(config.frame_value, **loop.pop("frame_value", {}))
-    network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=num_objects)
-    ppo = dataclasses.replace(ppo, seed=config.seed, network=network)
-    return dataclasses.replace(config, ppo=ppo, frame_value=fv, **loop)
+    ppo = dataclasses.replace(ppo, seed=config.seed)
+    return sync_network(dataclasses.replace(config, ppo=ppo, frame_value=fv, **loop), num_objects)
+
+
+def sync_network(config: LayoutConfig, num_objects: int) -> LayoutConfig:
+    """The controller network's slot count and object rows made to match the env and the object set
+    (call again after overrides such as ``env.num_slots=2``)."""
+    network = dataclasses.replace(config.ppo.network, num_slots=config.env.num_slots, num_objects=num_objects)
+    return dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, network=network))

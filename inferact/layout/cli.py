@@ -1,0 +1,138 @@
+"""``inferact layout train|eval``: scene layout generation by dual optimisation, from the command line."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from inferact.errors import InferactError
+
+VARIANT_NAMES = ("full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels")
+
+
+def build_config(args):
+    from inferact.harness.overrides import apply_overrides
+    from inferact.layout.config import LayoutConfig, resolve_config, sync_network
+    from inferact.scene.catalogue import load_objects
+
+    cfg = LayoutConfig(motions=tuple(args.motion), objects=args.objects, variant=args.variant, crop=args.crop,
+                       preset=args.preset, seed=args.seed)
+    num_objects = len(load_objects(args.objects))
+    cfg = sync_network(apply_overrides(resolve_config(cfg, num_objects), args.set or []), num_objects)
+    if args.minutes is not None:
+        if not args.minutes > 0:
+            raise InferactError(f"--minutes must be > 0, got {args.minutes}")
+        cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, max_train_seconds=60.0 * args.minutes))
+    cfg.validate()
+    return cfg
+
+
+def cmd_train(args) -> int:
+    from inferact.harness.run_dir import finish_meta, run_path, write_meta
+    from inferact.layout.dual import config_to_dict, setup, train_layout
+    from inferact.rl.track_cli import _identity
+
+    cfg = build_config(args)
+    st = setup(cfg)  # loads and validates every input before anything compiles
+    out = Path(args.out) if args.out else run_path("layout", cfg.variant, "+".join(st.names), cfg.seed)
+    config_dict = config_to_dict(cfg)
+    config_path = out / "config.json"
+    resume = False
+    if config_path.exists():
+        if _identity(json.loads(config_path.read_text())) != _identity(config_dict):
+            raise InferactError(f"{out} holds a run with a different config; pick another --out or delete that folder")
+        summary_path = out / "summary.json"
+        if summary_path.exists() and json.loads(summary_path.read_text()).get("finished"):
+            print(f"already finished: {summary_path}")
+            return 0
+        resume = True  # same config, not finished: continue from the latest checkpoints
+    out.mkdir(parents=True, exist_ok=True)
+    config_path.write_text(json.dumps(config_dict, indent=2))
+    write_meta(out, sys.argv)
+    print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "
+          f"{cfg.ppo.num_iterations} iterations of {cfg.ppo.batch_size} steps" + (" (resuming)" if resume else ""))
+    summary = train_layout(st, out, resume=resume, progress=not args.quiet)
+    finish_meta(out, status="ok" if summary["finished"] else "stopped")
+    _print_records(summary["records"])
+    print(f"run folder: {out}")
+    return 0
+
+
+def _print_records(records: list[dict]) -> None:
+    for r in records:
+        gt = ""
+        if "gt_placement" in r:
+            gt = f"  (gt {r['gt_category']} h={r['gt_support_height']:.2f}; err {r.get('placement_error_m', float('nan')):.2f} m, {r.get('yaw_error_deg', float('nan')):.0f} deg)"
+        p = r["placement"] or [float("nan")] * 3
+        print(f"{r['motion']}: {r['top_object']} p={r['top_object_prob']:.2f} h={r['support_height']:.2f} at "
+              f"({p[0]:.2f}, {p[1]:.2f}, yaw {p[2]:.2f}){gt}  tracking {r['tracking_score']:.3f} success {r['success']:.2f}")
+
+
+def evaluate_run(run_dir: Path, num_rollouts: int | None = None) -> dict:
+    """Re-evaluate a layout run: its most probable layouts with the controller of its latest checkpoint."""
+    from inferact.eval.tracking import EvalConfig
+    from inferact.layout.dual import config_from_dict, setup
+    from inferact.layout.outputs import evaluate_layouts, most_probable_layouts, summary_records
+    from inferact.rl import checkpoint as ckpt
+    from inferact.rl.networks import make_ppo_networks
+    from inferact.rl.ppo import init_train_state
+
+    config_path, dist_path = run_dir / "config.json", run_dir / "generator.json"
+    if not config_path.exists():
+        raise InferactError(f"{run_dir} is not a layout run folder (no config.json); train one with inferact layout train")
+    if not dist_path.exists():
+        raise InferactError(f"{run_dir} has no generator.json yet; finish (or rerun) inferact layout train ... --out {run_dir}")
+    cfg = config_from_dict(json.loads(config_path.read_text()))
+    if num_rollouts is not None:
+        cfg = dataclasses.replace(cfg, eval=EvalConfig(num_rollouts=num_rollouts))
+    latest = ckpt.latest_checkpoint(run_dir / "checkpoints")
+    if latest is None:
+        raise InferactError(f"{run_dir} has no controller checkpoint; train first (inferact layout train ... --out {run_dir})")
+    st = setup(cfg)
+    distribution = json.loads(dist_path.read_text())
+    layouts = most_probable_layouts(distribution)
+    env = st.env()
+    networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
+    ts = ckpt.load_checkpoint(latest, init_train_state(env, networks, cfg.ppo))
+    report = evaluate_layouts(st, layouts, networks, ts.model_params)
+    train_seconds = json.loads((run_dir / "train_state.json").read_text())["train_seconds"] if (run_dir / "train_state.json").exists() else 0.0
+    return {"checkpoint": str(latest), "records": summary_records(st, distribution, layouts, report, train_seconds)}
+
+
+def cmd_eval(args) -> int:
+    if args.rollouts is not None and not args.rollouts >= 1:
+        raise InferactError(f"--rollouts must be >= 1, got {args.rollouts}")
+    result = evaluate_run(Path(args.run_dir), args.rollouts)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        _print_records(result["records"])
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("layout", help="generate scene layouts from motion by dual optimisation (INFERACT)")
+    s = p.add_subparsers(dest="layout_command", metavar="SUBCOMMAND", required=True)
+    t = s.add_parser("train", help="train the controller and the layout generator together (resumable)",
+                     description="Dual optimisation of the imitation controller and the scene layout generator. "
+                                 "Re-running the same command continues an unfinished run.")
+    t.add_argument("--motion", nargs="+", required=True, metavar="FILE",
+                   help="motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45")
+    t.add_argument("--objects", default="builtin", help="'builtin' (32 objects) or a folder of object JSONs / meshes")
+    t.add_argument("--variant", default="full", choices=VARIANT_NAMES, help="ablation variant (ablations/variants.py)")
+    t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
+    t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", help="run folder (default runs/layout/<variant>/<motions>/s<seed>)")
+    t.add_argument("--minutes", type=float, help="stop after this many minutes of training in this call (checkpoints; rerun to continue)")
+    t.add_argument("--set", nargs="*", metavar="KEY=VALUE",
+                   help="config overrides by dotted key, e.g. hold_steps=256 prior.alpha=1 ppo.num_envs=4096")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+    e = s.add_parser("eval", help="evaluate a run's most probable layouts with its latest controller")
+    e.add_argument("run_dir")
+    e.add_argument("--rollouts", type=int, help="perturbed rollouts per clip (default: the run's eval setting)")
+    e.add_argument("--json", action="store_true")
+    e.set_defaults(func=cmd_eval)

@@ -1,0 +1,445 @@
+"""The dual optimisation: PPO on the imitation controller and, from the same rollouts, the layout generator.
+
+Per controller iteration (``inferact.rl.ppo.train`` with two hooks):
+
+* inside the jitted iteration, ``rollout_extras_fn`` keeps per step only what the generator and the
+  frame value network need: reward, done, contact c_t, the scored clip and reference frame, and the
+  Eq. (3) target r_t + gamma V_hat(s_{t+1}) from the controller's critic;
+* on the host, ``iteration_hook`` folds them into the window's contact-gated returns and the
+  frame-value targets (both jitted, on the device); every ``frame_value_interval`` iterations it
+  trains V_phi, relabels every reference frame (Eq. 4) and re-clusters the pose priors; every
+  ``hold_steps`` control steps it scores the window's layouts (R = R_track - alpha ||q - q_bar||^2),
+  takes a PPO step on pi_S and starts a new window: one fresh sample per env and slot, written
+  into the envs with a reset at a random frame of the env's clip (env i holds clip i mod M).
+
+The reset at a window's start keeps the previous layout's mid-episode state from being scored
+against the new one. The first iteration of a run (and of a resumed run) only starts the first
+window: its rollout ran on the envs' initial, empty layouts. The generator's state
+(:class:`LayoutState`) is checkpointed at the controller's checkpoint iterations and at the end.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import struct
+
+from ablations.variants import Variant, get_variant
+from inferact.errors import InferactError
+from inferact.layout import contact_gate as cg
+from inferact.layout import frame_value as fv
+from inferact.layout import generator as gen
+from inferact.layout import pose_prior as pp
+from inferact.layout.config import LayoutConfig
+from inferact.motion.motion import Motion
+from inferact.rl import checkpoint as ckpt
+from inferact.scene.types import Layout, ObjectSpec
+
+
+@struct.dataclass
+class LayoutState:
+    """Everything of the generator side that a checkpoint must hold."""
+
+    step: jax.Array
+    """Controller iteration this state belongs to."""
+    gen_params: dict
+    gen_opt: optax.OptState
+    fv_params: list
+    fv_opt: optax.OptState
+    targets: fv.FrameTargets
+    baseline: jax.Array
+    """(M,) running mean generator return per motion."""
+    baseline_set: jax.Array
+    """(M,) 1 once the motion's baseline has a value."""
+    prior_centres: jax.Array
+    """(M, L, 3) pose priors (x, y, heading) per motion and slot."""
+    prior_yaw_weight: jax.Array
+    prior_count: jax.Array
+    """(M,) int32 priors per motion (0: none yet)."""
+    active_slots: jax.Array
+    """(M,) int32 slots the generator fills (L from the pose clusters, else every slot)."""
+    window_motion: jax.Array
+    """(B,) clip each env's window belongs to."""
+    window_ids: jax.Array
+    window_u: jax.Array
+    window_logp: jax.Array
+    window_mask: jax.Array
+    """(B, L) 1 for slots the window's sample filled."""
+    acc: cg.ReturnAccumulator
+    reward_sum: jax.Array
+    """(B,) counted rewards of the window (for the learning curve's tracking score)."""
+    window_steps: jax.Array
+    started: jax.Array
+    """1 once the current window's layouts are in the envs."""
+    rng: jax.Array
+
+
+@dataclass
+class LayoutSetup:
+    """Everything built from a config before anything compiles."""
+
+    config: LayoutConfig
+    variant: Variant
+    motions: list[Motion]
+    objects: tuple[ObjectSpec, ...]
+    frame: gen.PlacementFrame
+    features: np.ndarray
+    """(F, D) pose features of every library row (clips concatenated)."""
+    row_starts: np.ndarray
+    poses: list[np.ndarray]
+    upright: list[np.ndarray]
+    kinematic_labels: list[np.ndarray]
+
+    @property
+    def names(self) -> list[str]:
+        return [m.name for m in self.motions]
+
+    @property
+    def shape(self) -> gen.GeneratorShape:
+        return gen.GeneratorShape(len(self.motions), self.config.env.num_slots, len(self.objects))
+
+    @property
+    def support_centers(self) -> np.ndarray:
+        return np.asarray([o.support_center for o in self.objects], np.float32)
+
+    def env(self, env_config=None, layouts: list[Layout] | None = None):
+        from inferact.sim.env import TrackingEnv
+
+        layout = list(layouts) if layouts is not None else Layout(())
+        return TrackingEnv(self.motions, self.objects, layout, env_config or self.config.env)
+
+
+def setup(config: LayoutConfig) -> LayoutSetup:
+    """Load and validate motions and objects (one-line errors, nothing compiled)."""
+    from inferact.motion.contact import estimate_contacts
+    from inferact.rl.tracker import load_motion_spec
+    from inferact.scene.catalogue import load_objects
+
+    config.validate()
+    if not config.motions:
+        raise InferactError("give at least one motion (--motion FILE or proc:sit:0.45)")
+    objects = load_objects(config.objects)
+    if config.ppo.network.num_objects != len(objects):
+        raise InferactError(f"the controller network has {config.ppo.network.num_objects} object rows but the object set has "
+                            f"{len(objects)}; build the config with resolve_config(config, num_objects)")
+    motions = [load_motion_spec(s, config.fps, config.crop) for s in config.motions]
+    names = [m.name for m in motions]
+    if len(set(names)) != len(names):
+        raise InferactError(f"motion names repeat ({names}); give each clip once")
+    frame = gen.placement_frame([m.body_pos[:, 0, :2] for m in motions], config.generator)
+    features = np.concatenate([fv.pose_features(m.qpos, m.body_pos) for m in motions])
+    starts = np.concatenate([[0], np.cumsum([m.num_frames for m in motions])[:-1]]).astype(np.int32)
+    poses, upright = zip(*[pp.pelvis_poses(m.qpos, m.body_pos) for m in motions])
+    labels = [np.asarray(estimate_contacts(m).frames, bool) for m in motions]
+    return LayoutSetup(config, get_variant(config.variant), motions, objects, frame, features, starts,
+                       list(poses), list(upright), labels)
+
+
+# ---- the pieces the hooks call ------------------------------------------------------------------
+
+def make_extras_fn(config: LayoutConfig, row_starts: np.ndarray):
+    """``rollout_extras_fn``: the per-step values the generator and V_phi need, (T, B) each."""
+    starts = jnp.asarray(row_starts)
+    scale, gamma = config.ppo.reward_scaling, config.ppo.discount
+
+    def extras(rollout):
+        t = rollout.transitions
+        motion = t.info["scored_motion_id"]
+        targets = fv.td_targets(scale * t.reward, rollout.values, rollout.bootstrap_value, t.done, t.truncation, gamma)
+        return {
+            "reward": t.reward, "done": t.done, "contact": t.metrics["contact"], "motion": motion,
+            "rows": starts[motion] + t.info["ref_frame_index"], "targets": targets,
+            "weight": 1.0 - t.metrics["nan_resets"],
+        }
+
+    return extras
+
+
+def priors_for(st: LayoutSetup, labels: list[np.ndarray]) -> list[pp.PosePriors]:
+    return [pp.cluster_contact_poses(st.poses[m], st.upright[m], labels[m], st.config.prior) for m in range(len(st.motions))]
+
+
+def apply_priors(S: LayoutState, st: LayoutSetup, priors: list[pp.PosePriors]) -> LayoutState:
+    """Store the priors; with the pose prior on, the number of clusters sets each motion's L."""
+    L = st.config.env.num_slots
+    centres, weights, counts = pp.prior_arrays(priors, L)
+    active = np.where(counts > 0, np.minimum(counts, L), L) if st.variant.use_pose_prior else np.full_like(counts, L)
+    return S.replace(prior_centres=jnp.asarray(centres), prior_yaw_weight=jnp.asarray(weights),
+                     prior_count=jnp.asarray(counts), active_slots=jnp.asarray(active, jnp.int32))
+
+
+def frame_value_curves(S: LayoutState, st: LayoutSetup) -> tuple[np.ndarray, np.ndarray]:
+    feats = jnp.asarray(st.features)
+    return (np.asarray(fv.frame_value(S.fv_params, feats, 1.0)), np.asarray(fv.frame_value(S.fv_params, feats, 0.0)))
+
+
+def split_rows(st: LayoutSetup, values: np.ndarray) -> list[np.ndarray]:
+    return [values[s:s + m.num_frames] for s, m in zip(st.row_starts, st.motions)]
+
+
+class DualLoop:
+    """The jitted pieces of the generator side for one setup (built once per run)."""
+
+    def __init__(self, st: LayoutSetup, env):
+        self.st, self.env = st, env
+        cfg, variant = st.config, st.variant
+        self.cfg, self.variant = cfg, variant
+        shape, gcfg = st.shape, cfg.generator
+        gamma = cfg.ppo.discount
+        B, M, L = cfg.ppo.num_envs, len(st.motions), cfg.env.num_slots
+        self.gen_opt = optax.chain(optax.clip_by_global_norm(gcfg.max_grad_norm), optax.adam(gcfg.learning_rate))
+        self.fv_opt, self._fv_train = fv.make_frame_value_trainer(cfg.frame_value.learning_rate, cfg.frame_value.steps)
+        centre, half = jnp.asarray(st.frame.centre), jnp.asarray(st.frame.half_extent)
+        support = jnp.asarray(st.support_centers)
+        durations = env.library.duration
+        env_motion = jnp.arange(B, dtype=jnp.int32) % M
+        rsi = cfg.env.reference_state_init
+
+        def absorb(S: LayoutState, ex: dict) -> LayoutState:
+            counted = ex["motion"] == S.window_motion[None, :]
+            acc = cg.accumulate(S.acc, ex["reward"], ex["done"], ex["contact"], counted, gamma, variant.use_contact_gate)
+            targets = fv.add_targets(S.targets, ex["rows"], ex["contact"], ex["targets"], ex["weight"])
+            reward_sum = S.reward_sum + jnp.sum(ex["reward"] * counted, axis=0)
+            return S.replace(acc=acc, targets=targets, reward_sum=reward_sum, window_steps=S.window_steps + ex["reward"].shape[0])
+
+        def start_window(S: LayoutState):
+            rng, k_gen, k_reset, k_time = jax.random.split(S.rng, 4)
+            ids, u, logp = gen.sample(S.gen_params, k_gen, env_motion, shape, gcfg)
+            mask = (jnp.arange(L)[None, :] < S.active_slots[env_motion][:, None]).astype(jnp.float32)
+            ids = jnp.where(mask > 0, ids, -1)
+            q = gen.realise(u, env_motion, centre, half)
+            times = jax.random.uniform(k_time, (B,)) * durations[env_motion] if rsi else jnp.zeros((B,))
+            fresh = jax.vmap(env.reset_to)(jax.random.split(k_reset, B), env_motion, times, ids, q)
+            # keep the envs' own rng stream and step counters' dtypes: only the episode and layout change
+            S = S.replace(rng=rng, window_motion=env_motion, window_ids=ids, window_u=u, window_logp=logp,
+                          window_mask=mask, acc=cg.empty_accumulator(B), reward_sum=jnp.zeros((B,)),
+                          window_steps=jnp.zeros((), jnp.int32), started=jnp.ones((), jnp.int32))
+            return S, fresh
+
+        def generator_loss(params, batch):
+            lp = gen.log_prob(params, batch["motion"], jnp.maximum(batch["ids"], 0), batch["u"], shape, gcfg)
+            lp = jnp.sum(lp * batch["mask"], axis=-1)
+            ratio = jnp.exp(lp - batch["old_logp"])
+            adv = batch["adv"]
+            eps = gcfg.clip_epsilon
+            surrogate = jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - eps, 1 + eps) * adv)
+            ent = jnp.sum(gen.categorical_entropy(params, batch["motion"], shape) * batch["mask"]) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
+            return -jnp.mean(surrogate) - gcfg.entropy_coef * ent, {"generator/entropy": ent, "generator/ratio": jnp.mean(ratio)}
+
+        grad = jax.grad(generator_loss, has_aux=True)
+
+        def finish_window(S: LayoutState):
+            r_track, acc = cg.window_returns(S.acc, gamma, variant.use_contact_gate)
+            q = gen.realise(S.window_u, S.window_motion, centre, half)
+            d2 = pp.prior_sq_distance(S.window_ids, q, S.prior_centres[S.window_motion], S.prior_yaw_weight[S.window_motion],
+                                      support, cfg.prior.yaw_scale)
+            has_prior = (jnp.arange(L)[None, :] < S.prior_count[S.window_motion][:, None]).astype(jnp.float32) * S.window_mask
+            penalty = jnp.sum(d2 * has_prior, axis=-1) if variant.use_pose_prior else jnp.zeros((B,))
+            ret = r_track - cfg.prior.alpha * penalty
+            # per-motion running-mean baseline (the first window of a motion sets it)
+            onehot = jax.nn.one_hot(S.window_motion, M)
+            n_m = jnp.sum(onehot, axis=0)
+            mean_m = jnp.sum(onehot * ret[:, None], axis=0) / jnp.maximum(n_m, 1.0)
+            base = jnp.where(S.baseline_set > 0, S.baseline, mean_m)
+            adv = ret - base[S.window_motion]
+            adv = adv / (jnp.std(adv) + 1e-6)
+            new_base = jnp.where(n_m > 0, base + gcfg.baseline_rate * (mean_m - base), S.baseline)
+            batch = {"motion": S.window_motion, "ids": S.window_ids, "u": S.window_u, "mask": S.window_mask,
+                     "old_logp": jnp.sum(S.window_logp * S.window_mask, axis=-1), "adv": adv}
+
+            def epoch(carry, _):
+                params, opt_state = carry
+                g, stats = grad(params, batch)
+                updates, opt_state = self.gen_opt.update(g, opt_state, params)
+                return (optax.apply_updates(params, updates), opt_state), stats
+
+            (params, opt_state), stats = jax.lax.scan(epoch, (S.gen_params, S.gen_opt), None, length=gcfg.epochs)
+            per_motion = lambda x: jnp.sum(onehot * x[:, None], axis=0) / jnp.maximum(n_m, 1.0)  # noqa: E731
+            record = {
+                "generator_return": per_motion(ret), "track_return": per_motion(r_track), "prior_penalty": per_motion(penalty),
+                "tracking_score": jnp.sum(onehot * S.reward_sum[:, None], 0) / jnp.maximum(jnp.sum(onehot * acc.steps[:, None], 0), 1.0),
+                "contact_rate": jnp.sum(onehot * acc.contact_steps[:, None], 0) / jnp.maximum(jnp.sum(onehot * acc.steps[:, None], 0), 1.0),
+                "episodes": per_motion(acc.episodes),
+                **{k: v[-1] for k, v in stats.items()},
+            }
+            S = S.replace(gen_params=params, gen_opt=opt_state, baseline=new_base, baseline_set=jnp.maximum(S.baseline_set, (n_m > 0).astype(jnp.float32)),
+                          started=jnp.zeros((), jnp.int32))
+            return S, record
+
+        self.absorb = jax.jit(absorb)
+        self.start_window = jax.jit(start_window)
+        self.finish_window = jax.jit(finish_window)
+
+    def init_state(self) -> LayoutState:
+        st, cfg = self.st, self.cfg
+        B, M, L = cfg.ppo.num_envs, len(st.motions), cfg.env.num_slots
+        key = jax.random.PRNGKey(cfg.seed + 7919)  # a stream of its own, apart from the controller's
+        key, k_gen, k_fv = jax.random.split(key, 3)
+        gen_params = gen.init_generator(k_gen, st.shape, cfg.generator)
+        fv_params = fv.init_frame_value(k_fv, st.features.shape[1], cfg.frame_value.hidden_sizes)
+        z = lambda *s: jnp.zeros(s, jnp.float32)  # noqa: E731
+        S = LayoutState(
+            step=jnp.zeros((), jnp.int32), gen_params=gen_params, gen_opt=self.gen_opt.init(gen_params),
+            fv_params=fv_params, fv_opt=self.fv_opt.init(fv_params), targets=fv.empty_targets(len(st.features)),
+            baseline=z(M), baseline_set=z(M), prior_centres=z(M, L, 3), prior_yaw_weight=z(M, L),
+            prior_count=jnp.zeros((M,), jnp.int32), active_slots=jnp.full((M,), L, jnp.int32),
+            window_motion=jnp.zeros((B,), jnp.int32), window_ids=jnp.full((B, L), -1, jnp.int32), window_u=z(B, L, 3),
+            window_logp=z(B, L), window_mask=z(B, L), acc=cg.empty_accumulator(B), reward_sum=z(B),
+            window_steps=jnp.zeros((), jnp.int32), started=jnp.zeros((), jnp.int32), rng=key,
+        )
+        if self.variant.use_pose_prior and self.variant.label_source == "kinematic":
+            S = apply_priors(S, st, priors_for(st, st.kinematic_labels))
+        return jax.tree_util.tree_map(lambda x: jnp.array(x, copy=True), S)
+
+    def train_frame_value(self, S: LayoutState) -> tuple[LayoutState, dict]:
+        """One V_phi round, then fresh pseudo labels and (for frame-value labels) pose priors."""
+        if float(jnp.sum(S.targets.counts)) <= 0:
+            return S, {}
+        params, opt_state, loss = self._fv_train(S.fv_params, S.fv_opt, jnp.asarray(self.st.features), S.targets)
+        S = S.replace(fv_params=params, fv_opt=opt_state, targets=fv.decay_targets(S.targets, self.cfg.frame_value.decay))
+        v1, v0 = frame_value_curves(S, self.st)
+        labels = split_rows(self.st, fv.pseudo_labels(v1, v0))
+        if self.variant.use_pose_prior and self.variant.label_source == "frame_value":
+            S = apply_priors(S, self.st, priors_for(self.st, labels))
+        return S, {"frame_value/loss": float(loss), "frame_value/contact_fraction": float(np.mean(np.concatenate(labels)))}
+
+
+# ---- the run -------------------------------------------------------------------------------------
+
+def layout_checkpoint_dir(run_dir: Path) -> Path:
+    return run_dir / "layout_checkpoints"
+
+
+def load_layout_state(run_dir: Path, template: LayoutState) -> LayoutState | None:
+    """The generator state saved with the controller's latest checkpoint (or the newest one before it)."""
+    controller = ckpt.latest_checkpoint(run_dir / "checkpoints")
+    if controller is None:
+        return None
+    step = int(controller.name.split("_")[1])
+    found = [p for p in ckpt.list_checkpoints(layout_checkpoint_dir(run_dir)) if int(p.name.split("_")[1]) <= step]
+    if not found:
+        return None
+    return ckpt.load_checkpoint(found[-1], template)
+
+
+def _append_jsonl(path: Path, record: dict) -> None:
+    with path.open("a") as f:
+        f.write(json.dumps(record) + "\n")
+
+
+def _host(record: dict, names: list[str]) -> dict:
+    out = {}
+    for k, v in jax.device_get(record).items():
+        v = np.asarray(v)
+        out[k] = {n: float(x) for n, x in zip(names, v)} if v.ndim == 1 else float(v)
+    return out
+
+
+def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress: bool = True) -> dict:
+    """Run (or continue) the dual optimisation in ``run_dir``; writes every output and returns the summary."""
+    from tqdm import tqdm
+
+    from inferact.layout import outputs
+    from inferact.rl.ppo import train
+
+    cfg = st.config
+    run_dir.mkdir(parents=True, exist_ok=True)
+    metrics_path = run_dir / "metrics.jsonl"
+    state_path = run_dir / "train_state.json"
+    prior_time = json.loads(state_path.read_text()) if (resume and state_path.exists()) else {"train_seconds": 0.0}
+    if not resume:
+        for p in (metrics_path,):
+            p.unlink(missing_ok=True)
+    env = st.env()
+    loop = DualLoop(st, env)
+    S = loop.init_state()
+    if resume:
+        loaded = load_layout_state(run_dir, S)
+        if loaded is not None:
+            # a resumed run starts a fresh window: the envs' restored layouts may predate the saved window
+            S = loaded.replace(started=jnp.zeros((), jnp.int32))
+    box = {"S": S, "last_fv": {}}
+    names = st.names
+    start = time.perf_counter()
+    bar = tqdm(total=cfg.ppo.num_iterations, desc=f"layout:{cfg.variant}", unit="it", disable=not progress, dynamic_ncols=True)
+    ckpt_dir = layout_checkpoint_dir(run_dir)
+
+    def save_state(S: LayoutState, step: int) -> None:
+        ckpt.save_checkpoint(ckpt_dir, S.replace(step=jnp.asarray(step, jnp.int32)), cfg.ppo, keep=cfg.ppo.keep_checkpoints)
+
+    def hook(ts, extras, metrics):
+        S = box["S"]
+        step = int(ts.step)
+        if int(S.started):
+            S = loop.absorb(S, extras)
+        if step % cfg.frame_value_interval == 0:
+            S, fv_stats = loop.train_frame_value(S)
+            if fv_stats:
+                box["last_fv"] = fv_stats
+                _append_jsonl(metrics_path, {"kind": "frame_value", "iteration": step, **fv_stats})
+        if int(S.started) and int(S.window_steps) >= cfg.hold_steps:
+            S, record = loop.finish_window(S)
+            rec = {"kind": "window", "iteration": step, "env_steps": step * cfg.ppo.batch_size,
+                   "train_seconds": prior_time["train_seconds"] + time.perf_counter() - start,
+                   **_host(record, names), **outputs.top_objects(S, st)}
+            _append_jsonl(metrics_path, rec)
+            bar.set_postfix({"R": f"{np.mean(list(rec['generator_return'].values())):.3f}",
+                             "top": f"{next(iter(rec['top_object_prob'].values())):.2f}"})
+        if not int(S.started):
+            S, fresh = loop.start_window(S)
+            zeros = jnp.zeros_like(ts.episode.episode_return)
+            ts = ts.replace(env_state=fresh, episode=ts.episode.replace(episode_return=zeros, length=jnp.zeros_like(zeros)))
+        if step % cfg.ppo.checkpoint_interval == 0:
+            save_state(S, step)
+        box["S"] = S
+        return ts
+
+    def progress_fn(env_steps: int, metrics: dict) -> None:
+        _append_jsonl(metrics_path, {"kind": "train", "env_steps": env_steps,
+                                     "train_seconds": prior_time["train_seconds"] + time.perf_counter() - start, **metrics})
+        bar.n = int(metrics["iteration"])
+        bar.refresh()
+
+    result = train(env, cfg.ppo, progress_fn=progress_fn, checkpoint_dir=run_dir / "checkpoints", resume=resume,
+                   rollout_extras_fn=make_extras_fn(cfg, st.row_starts), iteration_hook=hook)
+    bar.close()
+    iteration = int(jax.device_get(result.train_state.step))
+    save_state(box["S"], iteration)
+    train_seconds = prior_time["train_seconds"] + time.perf_counter() - start
+    state_path.write_text(json.dumps({"train_seconds": train_seconds, "iteration": iteration}))
+    return outputs.write_outputs(st, run_dir, box["S"], result.networks, result.params, iteration, train_seconds,
+                                 finished=iteration >= cfg.ppo.num_iterations)
+
+
+def config_to_dict(config: LayoutConfig) -> dict:
+    d = dataclasses.asdict(config)
+    d["ppo"] = config.ppo.to_dict()
+    return json.loads(json.dumps(d, default=list))
+
+
+def config_from_dict(d: dict) -> LayoutConfig:
+    """Inverse of :func:`config_to_dict` (a run folder's ``config.json``)."""
+    from inferact.eval.tracking import EvalConfig
+    from inferact.layout.config import FrameValueConfig, GeneratorConfig, PriorConfig
+    from inferact.rl.config import PPOConfig
+    from inferact.sim.config import EnvConfig
+    from inferact.sim.reward import RewardWeights
+
+    d = dict(d)
+    env = dict(d.pop("env"))
+    env["reward"] = RewardWeights(**env.get("reward", {}))
+    for k in ("object_contact_geoms", "floor_contact_geoms"):
+        env[k] = tuple(env[k])
+    g, f = dict(d.pop("generator")), dict(d.pop("frame_value"))
+    g["hidden_sizes"], f["hidden_sizes"] = tuple(g["hidden_sizes"]), tuple(f["hidden_sizes"])
+    return LayoutConfig(**{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d.pop("ppo")),
+                           "eval": EvalConfig(**d.pop("eval")), "prior": PriorConfig(**d.pop("prior"))},
+                        env=EnvConfig(**env), generator=GeneratorConfig(**g), frame_value=FrameValueConfig(**f))

@@ -1,0 +1,196 @@
+"""What a layout run leaves in its folder, and how it is read back.
+
+``generator.json``  per motion and slot: every object's probability and its placement mean and std
+                    (metres / radians), plus the pose priors in use;
+``layout.json``     the most probable layout of the first motion (``layouts/<motion>.json`` for every
+                    motion), in the :mod:`inferact.scene.layout_io` format: per active slot the most
+                    probable object at its placement mean;
+``pseudo_labels.csv`` per reference frame: V(p,1), V(p,0), the Eq. (4) label and the kinematic label;
+``metrics.jsonl`` / ``learning_curve.csv`` per window: tracking score (mean per-step tracking reward of
+                    the window's rollouts on the clip), generator return, top object and its probability;
+``summary.json``    the most probable layout evaluated with the final controller (fresh deterministic
+                    rollouts, :func:`inferact.eval.tracking.evaluate`), one record per motion.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from inferact.layout import frame_value as fv
+from inferact.layout import generator as gen
+from inferact.scene.types import Layout, Placement, Slot
+
+
+def _probs(S, st) -> np.ndarray:
+    """(M, L, N) object probabilities."""
+    motions = jnp.arange(len(st.motions), dtype=jnp.int32)
+    return np.asarray(jax.nn.softmax(gen.object_logits(S.gen_params, motions, st.shape), axis=-1))
+
+
+def top_objects(S, st) -> dict:
+    """Slot 0's most probable object and its probability per motion (for the learning curve)."""
+    p = _probs(S, st)[:, 0]
+    return {"top_object": {n: st.objects[int(np.argmax(p[m]))].name for m, n in enumerate(st.names)},
+            "top_object_prob": {n: float(np.max(p[m])) for m, n in enumerate(st.names)}}
+
+
+def generator_distribution(S, st) -> dict:
+    """The generator's distribution per motion and slot (see the module docstring)."""
+    M, L, N = len(st.motions), st.config.env.num_slots, len(st.objects)
+    probs = _probs(S, st)
+    std_u = np.exp(np.asarray(gen.log_std(S.gen_params, st.config.generator)))
+    active = np.asarray(S.active_slots)
+    out = {"motions": []}
+    for m, name in enumerate(st.names):
+        half = st.frame.half_extent[m]
+        std = [float(half[0] * std_u[0]), float(half[1] * std_u[1]), float(math.pi * std_u[2])]
+        slots = []
+        for j in range(L):
+            ids = jnp.arange(N, dtype=jnp.int32)
+            motion = jnp.full((N,), m, jnp.int32)
+            slot_ids = jnp.broadcast_to(ids[:, None], (N, L))
+            u = np.asarray(gen.placement_mean(S.gen_params, motion, slot_ids, st.shape))[:, j]
+            q = np.asarray(gen.realise(jnp.asarray(u)[:, None, :], motion, st.frame.centre, st.frame.half_extent))[:, 0]
+            objects = [{"object": o.name, "category": o.category, "support_height": o.support_height,
+                        "probability": float(probs[m, j, i]), "placement_mean": [float(v) for v in q[i]]}
+                       for i, o in enumerate(st.objects)]
+            slots.append({"slot": j, "active": bool(j < active[m]), "placement_std": std,
+                          "objects": sorted(objects, key=lambda r: -r["probability"])})
+        prior = {"centres": np.asarray(S.prior_centres[m, : int(S.prior_count[m])]).tolist(),
+                 "yaw_weight": np.asarray(S.prior_yaw_weight[m, : int(S.prior_count[m])]).tolist()}
+        out["motions"].append({"motion": name, "active_slots": int(active[m]), "pose_priors": prior, "slots": slots,
+                               "placement_frame": {"centre": st.frame.centre[m].tolist(), "half_extent": st.frame.half_extent[m].tolist()}})
+    return out
+
+
+def most_probable_layouts(distribution: dict) -> list[Layout]:
+    """Per motion: each active slot's most probable object at its placement mean."""
+    layouts = []
+    for rec in distribution["motions"]:
+        slots = []
+        for s in rec["slots"]:
+            if s["active"]:
+                best = s["objects"][0]
+                slots.append(Slot(best["object"], Placement(*best["placement_mean"])))
+        layouts.append(Layout(tuple(slots)))
+    return layouts
+
+
+def write_pseudo_labels(S, st, path: Path) -> Path:
+    v1, v0 = (np.asarray(v) for v in (fv.frame_value(S.fv_params, jnp.asarray(st.features), 1.0),
+                                      fv.frame_value(S.fv_params, jnp.asarray(st.features), 0.0)))
+    labels = fv.pseudo_labels(v1, v0)
+    kin = np.concatenate(st.kinematic_labels)
+    rows = ["motion,frame,v_contact,v_free,label,kinematic_label"]
+    for m, (name, start) in enumerate(zip(st.names, st.row_starts)):
+        for f in range(st.motions[m].num_frames):
+            r = start + f
+            rows.append(f"{name},{f},{v1[r]:.5f},{v0[r]:.5f},{int(labels[r])},{int(kin[r])}")
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def read_jsonl(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def write_learning_curve(run_dir: Path) -> Path:
+    """``learning_curve.csv`` (+ ``.png``) from the window records of ``metrics.jsonl``."""
+    windows = [r for r in read_jsonl(run_dir / "metrics.jsonl") if r.get("kind") == "window"]
+    rows = ["iteration,env_steps,train_minutes,motion,tracking_score,generator_return,track_return,prior_penalty,contact_rate,top_object,top_object_prob"]
+    for r in windows:
+        for name in r["generator_return"]:
+            rows.append(f"{r['iteration']},{r['env_steps']},{r['train_seconds'] / 60:.3f},{name},{r['tracking_score'][name]:.5f},"
+                        f"{r['generator_return'][name]:.5f},{r['track_return'][name]:.5f},{r['prior_penalty'][name]:.5f},"
+                        f"{r['contact_rate'][name]:.4f},{r['top_object'][name]},{r['top_object_prob'][name]:.4f}")
+    path = run_dir / "learning_curve.csv"
+    path.write_text("\n".join(rows) + "\n")
+    if windows:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+        for name in windows[0]["generator_return"]:
+            x = [r["iteration"] for r in windows]
+            for a, key in zip(ax, ("tracking_score", "generator_return", "top_object_prob")):
+                a.plot(x, [r[key][name] for r in windows], label=name)
+        for a, t in zip(ax, ("tracking score", "generator return", "top object prob")):
+            a.set_xlabel("controller update"), a.set_ylabel(t), a.grid(alpha=0.3)
+        ax[0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(run_dir / "learning_curve.png", dpi=110)
+        plt.close(fig)
+    return path
+
+
+def _wrap(a: float) -> float:
+    return float((a + math.pi) % (2 * math.pi) - math.pi)
+
+
+def evaluate_layouts(st, layouts: list[Layout], networks, params):
+    """Tracking score and success of the controller on each motion with its layout fixed."""
+    from inferact.eval.tracking import eval_env_config, evaluate
+
+    env = st.env(eval_env_config(st.config.env, st.config.eval), layouts=layouts)
+    return evaluate(env, networks, params, st.names, st.config.eval)
+
+
+def summary_records(st, distribution: dict, layouts: list[Layout], report, train_seconds: float) -> list[dict]:
+    from inferact.harness.run_dir import device_string, git_state
+
+    commit, device = git_state().get("commit"), device_string()
+    by_name = {o.name: o for o in st.objects}
+    records = []
+    for m, (motion, layout, clip) in enumerate(zip(st.motions, layouts, report.clips)):
+        top = distribution["motions"][m]["slots"][0]["objects"][0]
+        slot = layout.slots[0] if layout.slots else None
+        rec = {
+            "motion": motion.name, "variant": st.config.variant, "seed": st.config.seed,
+            "top_object": top["object"], "top_object_category": top["category"], "top_object_prob": top["probability"],
+            "support_height": by_name[top["object"]].support_height,
+            "placement": [slot.placement.x, slot.placement.y, slot.placement.yaw] if slot else None,
+            "layout": [{"object": s.object, "x": s.placement.x, "y": s.placement.y, "yaw": s.placement.yaw} for s in layout.slots],
+            "success": clip.success_rate, "tracking_score": clip.tracking_score, "contact_rate": clip.contact_rate,
+            "train_minutes": train_seconds / 60.0, "device": device, "commit": commit,
+        }
+        if motion.layout:
+            gt = motion.layout[0]
+            rec.update(gt_placement=[gt.x, gt.y, gt.yaw], gt_support_height=gt.support_height, gt_category=gt.category)
+            if slot:
+                rec["placement_error_m"] = float(math.hypot(slot.placement.x - gt.x, slot.placement.y - gt.y))
+                rec["yaw_error_deg"] = abs(math.degrees(_wrap(slot.placement.yaw - gt.yaw)))
+                rec["support_height_error_m"] = abs(rec["support_height"] - gt.support_height)
+        records.append(rec)
+    return records
+
+
+def write_outputs(st, run_dir: Path, S, networks, params, iteration: int, train_seconds: float, finished: bool) -> dict:
+    """Write every output file of a run (see the module docstring) and return the summary."""
+    from inferact.scene.layout_io import save_layout
+
+    distribution = generator_distribution(S, st)
+    distribution["iteration"] = iteration
+    (run_dir / "generator.json").write_text(json.dumps(distribution, indent=2))
+    layouts = most_probable_layouts(distribution)
+    (run_dir / "layouts").mkdir(exist_ok=True)
+    for name, layout in zip(st.names, layouts):
+        save_layout(layout, run_dir / "layouts" / f"{name}.json")
+    save_layout(layouts[0], run_dir / "layout.json")
+    write_pseudo_labels(S, st, run_dir / "pseudo_labels.csv")
+    write_learning_curve(run_dir)
+    report = evaluate_layouts(st, layouts, networks, params)
+    records = summary_records(st, distribution, layouts, report, train_seconds)
+    summary = {**records[0], "records": records, "iteration": iteration, "env_steps": iteration * st.config.ppo.batch_size,
+               "finished": bool(finished)}
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
