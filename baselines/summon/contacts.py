@@ -6,7 +6,9 @@ A contact body contributes, in its contact frames, its downward-facing surface p
 frame's support height: the pelvis' lowest point when the pelvis is a contact body (a seat or
 bed carries the buttocks), else the lowest point of any contact body. The band keeps parts that
 hang off the support (a thigh sloping down past a seat's front edge, hands beside the seat) out
-of the contact set. Points are pooled over frames, voxel-downsampled and clustered with
+of the contact set. In seated frames (the torso is not a contact body) only the hip end of each
+thigh counts: a horizontal thigh reaches past a seat's front edge with nothing under its
+knee end, and the kinematic estimate cannot see where the seat ends. Points are pooled over frames, voxel-downsampled and clustered with
 DBSCAN: one cluster, one object.
 """
 
@@ -35,12 +37,15 @@ class ContactConfig:
     a little lower than the pelvis sphere's bottom)."""
     voxel: float = 0.05
     """Voxel edge (metres) for downsampling the pooled contact points (one mean point per voxel)."""
-    dbscan_eps: float = 0.15
+    dbscan_eps: float = 0.25
     """DBSCAN neighbourhood radius (metres); clusters further apart than this are separate objects."""
     dbscan_min_samples: int = 3
     """DBSCAN core-point threshold (downsampled points)."""
     min_cluster_points: int = 5
     """Clusters with fewer downsampled points are dropped as spurious contacts."""
+    seated_thigh_fraction: float = 0.25
+    """In frames whose torso is not a contact body, thigh points count only up to this fraction
+    of the hip-to-knee length (1: the whole thigh)."""
     max_points: int = 512
     """At most this many points per cluster go into the placement loss (an even subsample beyond)."""
 
@@ -56,8 +61,30 @@ def check_contact_estimate(frames: np.ndarray, parts: np.ndarray, num_frames: in
     return frames, parts & frames[:, None]
 
 
-def contact_points(body: BodyPoints, frames: np.ndarray, parts: np.ndarray, config: ContactConfig = ContactConfig()) -> np.ndarray:
-    """Pooled contact points (P, 3): the lowest, downward-facing surface patch of each contact body in its contact frames."""
+THIGHS = tuple((sk.BODY_NAMES.index(f"{s}_thigh"), sk.BODY_NAMES.index(f"{s}_shin")) for s in ("right", "left"))
+
+
+def seated_thigh_mask(body: BodyPoints, parts: np.ndarray, body_pos: np.ndarray, fraction: float) -> np.ndarray:
+    """(T, M) False for thigh points beyond ``fraction`` of the hip-to-knee length in frames whose torso is not in contact."""
+    keep = np.ones(body.points.shape[:2], bool)
+    seated = ~parts[:, sk.BODY_NAMES.index("torso")]
+    for thigh, shin in THIGHS:
+        cols = np.flatnonzero(body.body == thigh)
+        hip, knee = body_pos[:, thigh, None], body_pos[:, shin, None]  # the shin's frame sits at the knee
+        axis = knee - hip
+        along = np.sum((body.points[:, cols] - hip) * axis, -1) / np.maximum(np.sum(axis * axis, -1), 1e-9)
+        keep[:, cols] = ~seated[:, None] | (along <= fraction)
+    return keep
+
+
+def contact_points(
+    body: BodyPoints, frames: np.ndarray, parts: np.ndarray, config: ContactConfig = ContactConfig(), body_pos: np.ndarray | None = None,
+) -> np.ndarray:
+    """Pooled contact points (P, 3): the lowest, downward-facing surface patch of each contact body in its contact frames.
+
+    ``body_pos`` (T, 15, 3): the motion's body frame positions, needed to trim seated thighs
+    (no trimming when None).
+    """
     frames, parts = check_contact_estimate(frames, parts, body.points.shape[0])
     z = np.where(body.on_surface, body.points[..., 2], np.inf)
     lowest = np.stack([z[:, body.body == b].min(1) for b in range(sk.NUM_BODIES)], 1)  # (T, 15)
@@ -70,6 +97,8 @@ def contact_points(body: BodyPoints, frames: np.ndarray, parts: np.ndarray, conf
         & (body.points[..., 2] <= support[:, None] + config.band_above)
         & (body.points[..., 2] >= support[:, None] - config.band_below)
     )
+    if body_pos is not None and config.seated_thigh_fraction < 1.0:
+        select &= seated_thigh_mask(body, parts, body_pos, config.seated_thigh_fraction)
     return body.points[select]
 
 

@@ -35,6 +35,8 @@ class SummonConfig:
     """SDF values are clipped here; frames whose body is farther from the grid are skipped."""
     keyframe_motion: float = 0.02
     """A frame enters the merged body only when some body moved this far (m) since the last one kept."""
+    heading_prior: bool = True
+    """Give the placement the sitter's heading (see ``PlacementConfig.heading_tolerance_deg``)."""
     success_threshold: float = SUCCESS_THRESHOLD
     """Kinematic success: non-collision score at least this."""
 
@@ -170,6 +172,25 @@ def placement_errors(motion: Motion, clusters: list[ClusterPlacement], objects: 
     return out
 
 
+def sitter_heading(motion: Motion, frames: np.ndarray, centroid: np.ndarray, radius: float = 0.6, min_upright: float = 0.3) -> float | None:
+    """Facing yaw (radians) of the person over the contact frames whose pelvis is within ``radius`` (xy) of ``centroid``.
+
+    The pelvis x axis projected on the floor, summed unnormalised: frames lying on the back
+    (x axis near vertical) weigh little. None when the summed projection is shorter than
+    ``min_upright`` per frame (no upright contact frames: the heading says nothing).
+    """
+    q = motion.qpos[:, 3:7]
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    axis = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z)], -1)  # root x axis, xy part
+    near = np.asarray(frames, bool) & (np.linalg.norm(motion.qpos[:, :2] - centroid[:2], axis=1) < radius)
+    if not near.any():
+        return None
+    total = axis[near].sum(0)
+    if np.linalg.norm(total) < min_upright * near.sum():
+        return None
+    return float(np.arctan2(total[1], total[0]))
+
+
 def _sdf_region(centroid: np.ndarray, specs: list[ObjectSpec], config: SummonConfig) -> tuple[np.ndarray, np.ndarray]:
     """Grid box covering every object at every pose the search can reach (grid span + Adam drift)."""
     reach = max(search_span(s, config.placement) + float(np.linalg.norm(np.abs(np.stack(s.bounds)).max(0)[:2])) for s in specs)
@@ -209,7 +230,7 @@ def run_summon(
     timings["body_points_s"] = time.perf_counter() - t0
 
     t = time.perf_counter()
-    pooled = contact_points(body, contacts.frames, contacts.parts, config.contact)
+    pooled = contact_points(body, contacts.frames, contacts.parts, config.contact, motion.body_pos)
     down = voxel_downsample(pooled, config.contact.voxel)
     clusters = cluster_contacts(down, config.contact)
     timings["contacts_s"] = time.perf_counter() - t
@@ -229,7 +250,8 @@ def run_summon(
         grid = body_sdf_grid(prims, lo, hi, config.sdf_voxel, config.sdf_truncation)
         t_sdf += time.perf_counter() - t
         t = time.perf_counter()
-        fits = sorted(fit_cluster(pts, grid, specs, config.placement), key=lambda f: f.loss)
+        heading = sitter_heading(motion, contacts.frames, pts.mean(0)) if config.heading_prior else None
+        fits = sorted(fit_cluster(pts, grid, specs, config.placement, heading), key=lambda f: f.loss)
         t_fit += time.perf_counter() - t
         best = fits[0]
         spec = next(s for s in specs if s.name == best.object)
