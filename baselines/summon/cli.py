@@ -1,7 +1,8 @@
 """``inferact baseline summon``: the kinematic SUMMON baseline on one motion.
 
-``summon-physics`` (SUMMON's layout fixed, imitation controller trained on it) belongs to the
-tracker and is registered in this group by its own module when it exists.
+``summon-suite`` (:mod:`baselines.summon.suite`) runs it over the procedural suite or a folder of
+clips; ``summon-physics`` (:mod:`baselines.summon.physics`) trains the imitation controller with
+SUMMON's layout fixed.
 """
 
 from __future__ import annotations
@@ -26,6 +27,10 @@ def register(subparsers) -> None:
     p.add_argument("--crop", choices=("auto",), default=None, help="crop a .npy clip to its detected sit/lie window")
     p.add_argument("--out", required=True, help="run folder for layout.json, summon.json and top_view.png")
     p.set_defaults(func=run_summon_command)
+    from baselines.summon import physics, suite
+
+    suite.register(sub)
+    physics.register(sub)
 
 
 def _commit() -> str | None:
