@@ -59,7 +59,7 @@ class PlacementConfig:
     """Match contacts to upward-facing object surface points only (normal z > 0.5): the contact
     points are the undersides of resting body parts, so they rest on tops, not on sides (False:
     nearest object point of any face, as published)."""
-    contact_robust_rho: float = 0.05
+    contact_robust_rho: float = 0.02
     """Geman-McClure scale (metres) on each contact point's squared distance, as PROX robustifies
     its contact term (0: plain squared distance, as published for SUMMON). Contacts the estimate
     marks past an edge (a pelvis half over a bed's side) then pull the object less."""
