@@ -1,0 +1,79 @@
+"""`inferact track train/eval` end to end on CPU with tiny sizes (one shared run), and input errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from inferact.cli import main
+
+TINY = [
+    "ppo.num_envs=4", "ppo.unroll_length=4", "ppo.num_minibatches=2", "ppo.update_epochs=1",
+    "ppo.num_timesteps=32", "ppo.log_interval=1", "ppo.checkpoint_interval=1",
+    "eval.num_rollouts=2", "eval_interval=0",
+]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("track") / "run"
+    cmd = [sys.executable, "-m", "inferact", "track", "train", "--motion", "proc:sit:0.45", "--out", str(out), "--quiet", "--set", *TINY]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return out
+
+
+def test_train_writes_every_output(run_dir):
+    for name in ("config.json", "meta.json", "metrics.jsonl", "summary.json", "learning_curve.csv", "train_state.json"):
+        assert (run_dir / name).exists(), name
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["finished"] is True
+    clip = summary["clips"][0]
+    assert clip["motion"] == "sit_h0.45_s0" and clip["num_rollouts"] == 2
+    assert 0.0 <= clip["tracking_score"] <= 1.0 and 0.0 <= clip["success"] <= 1.0
+    assert clip["layout"]["slots"][0]["object"]  # the motion's implied chair
+    assert summary["env_steps"] == 32
+    assert any((run_dir / "checkpoints").iterdir())
+
+
+def test_rerun_same_command_is_skipped_and_changed_config_refused(run_dir, capsys):
+    base = ["track", "train", "--motion", "proc:sit:0.45", "--out", str(run_dir), "--quiet", "--set"]
+    assert main(base + TINY) == 0
+    assert "already finished" in capsys.readouterr().out
+    assert main(base + [*TINY[:-1], "eval_interval=5"]) == 2
+    err = capsys.readouterr().err
+    assert "different config" in err and err.count("\n") == 1
+
+
+def test_eval_reports_per_clip_json(run_dir, capsys):
+    assert main(["track", "eval", str(run_dir), "--json", "--rollouts", "2"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["clips"][0]["motion"] == "sit_h0.45_s0"
+    assert len(report["clips"][0]["scores"]) == 2
+
+
+@pytest.mark.parametrize(
+    "layout, message",
+    [
+        ({"slots": [{"object": "throne", "x": 0, "y": 0, "yaw": 0}]}, "unknown object"),
+        ({"slots": [{"object": "chair_dining", "x": float("nan"), "y": 0, "yaw": 0}]}, "x is nan"),
+        ({"slots": [{"object": "stool", "x": 0, "y": 0, "yaw": 0}] * 4}, "slots"),
+    ],
+)
+def test_bad_layout_is_one_line_error_before_compile(tmp_path, capsys, layout, message):
+    path = tmp_path / "layout.json"
+    path.write_text(json.dumps(layout))
+    rc = main(["track", "train", "--motion", "proc:sit:0.45", "--layout", str(path), "--out", str(tmp_path / "r"), "--set", *TINY])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and err.count("\n") == 1, err
+
+
+def test_motion_that_does_not_fit_is_one_line_error(tmp_path, capsys):
+    bad = tmp_path / "bad.npz"
+    import numpy as np
+
+    np.savez(bad, fps=30.0, qpos=np.zeros((40, 20)), qvel=np.zeros((40, 19)), body_pos=np.zeros((40, 10, 3)), contact=np.zeros(40, bool))
+    rc = main(["track", "train", "--motion", str(bad), "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("error:") and err.count("\n") == 1, err
