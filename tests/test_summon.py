@@ -8,6 +8,7 @@ import pytest
 
 from baselines.summon.body_geometry import local_samples, posed_body_points
 from baselines.summon.contacts import ContactConfig, cluster_contacts, voxel_downsample
+from baselines.summon.placement import PlacementConfig
 from baselines.summon.noncollision import kinematic_success, non_collision_per_frame, non_collision_score
 from baselines.summon.run import STATUS_NO_CONTACT, STATUS_OK, SummonConfig, run_summon, yaw_symmetry
 from baselines.summon.sdf import body_primitives, body_sdf_grid, box_sdf, capsule_sdf, merged_body_sdf, query_sdf
@@ -116,7 +117,8 @@ def test_placement_recovers_known_chair_pose():
     parts[:, [sk.BODY_NAMES.index(n) for n in ("pelvis", "right_thigh", "left_thigh")]] = True
     contacts = SimpleNamespace(frames=np.ones(motion.num_frames, bool), parts=parts)
     # whole thighs as contacts (the seated-thigh trim is the contact selection's business, not the fit's)
-    config = SummonConfig(contact=ContactConfig(seated_thigh_fraction=1.0))
+    # and the plain squared contact distance: the snug seat pins the pose exactly
+    config = SummonConfig(contact=ContactConfig(seated_thigh_fraction=1.0), placement=PlacementConfig(contact_robust_rho=0.0))
     result = run_summon(motion, [CHAIR, STOOL], contacts=contacts, config=config)
     assert result.status == STATUS_OK and len(result.clusters) == 1
     c = result.clusters[0]

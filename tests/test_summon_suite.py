@@ -1,0 +1,86 @@
+"""SUMMON acceptance on procedural motions, the suite records, and the summon-physics hand-off (no training)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.summon.physics import layout_non_collision, physics_record, resolve_layout_path, track_args
+from baselines.summon.run import STATUS_OK, run_summon
+from baselines.summon.suite import summary_record, support_centre
+from inferact.errors import InferactError
+from inferact.motion.procedural import synthesize
+from inferact.scene.catalogue import builtin_objects
+
+SUITE_KEYS = {"motion", "method", "object", "placement", "placement_error", "non_collision", "success"}
+
+
+@pytest.fixture(scope="module")
+def objects():
+    return list(builtin_objects())
+
+
+@pytest.mark.parametrize("kind,height,seed", [("sit", 0.45, 0), ("lie", 0.2, 0)])
+def test_placement_within_tolerance_on_procedural(objects, kind, height, seed):
+    motion = synthesize(kind, height, seed=seed)
+    result = run_summon(motion, objects, category=motion.layout[0].category)
+    assert result.status == STATUS_OK
+    rec = summary_record(result, objects, motion)
+    assert set(rec) >= SUITE_KEYS and rec["method"] == "summon"
+    assert rec["placement_error"] < 0.15, rec  # support centre vs ground-truth box centre
+    assert rec["non_collision"] > 0.85 and rec["success"] is True
+    assert json.loads(json.dumps(rec)) == rec
+
+
+def test_seat_faces_the_sitter(objects):
+    """The heading prior: a chair's front (+y) points where the sitter faces, not back or sideways."""
+    motion = synthesize("sit", 0.45, seed=0)
+    result = run_summon(motion, objects, category="chair")
+    yaw_gt = motion.layout[0].yaw  # the ground-truth seat's front faces the sitter's heading too
+    assert abs(np.angle(np.exp(1j * (result.clusters[0].yaw - yaw_gt)))) < np.deg2rad(30)
+
+
+def test_support_centre_rotates_with_the_object(objects):
+    chair = next(o for o in objects if o.name == "chair_dining")
+    sx, sy = chair.support_center
+    np.testing.assert_allclose(support_centre(chair, 1.0, 2.0, 0.0), [1.0 + sx, 2.0 + sy])
+    np.testing.assert_allclose(support_centre(chair, 1.0, 2.0, np.pi / 2), [1.0 - sy, 2.0 + sx], atol=1e-12)
+
+
+def test_physics_layout_hand_off(tmp_path, objects):
+    """SUMMON's layout.json goes to the tracker unchanged; the record has the Table 1 fields."""
+    from inferact.rl.track_cli import build_config
+    from inferact.rl.tracker import setup
+
+    run = tmp_path / "summon_run"
+    run.mkdir()
+    (run / "layout.json").write_text(json.dumps({"slots": [{"object": "chair_dining", "x": 0.3, "y": -0.2, "yaw": 1.0}]}))
+    assert resolve_layout_path(str(run)) == run / "layout.json"
+    with pytest.raises(InferactError, match="no layout file"):
+        resolve_layout_path(str(tmp_path / "missing"))
+
+    class Args:
+        motion, crop, preset, seed, minutes = "proc:sit:0.45", "auto", "smoke", 0, None
+        set = ["ppo.num_envs=4", "eval.num_rollouts=2", "eval_interval=0"]
+
+    cfg = build_config(track_args(Args, run / "layout.json"))
+    assert cfg.layout == str(run / "layout.json") and cfg.ppo.num_envs == 4 and cfg.eval.num_rollouts == 2
+    st = setup(cfg)  # loads the layout against the catalogue; nothing compiles
+    slot = st.layouts[0].slots[0]
+    assert slot.object == "chair_dining" and (slot.placement.x, slot.placement.y, slot.placement.yaw) == (0.3, -0.2, 1.0)
+
+    nc, slots = layout_non_collision(st.motions[0], run / "layout.json", tuple(objects))
+    assert 0.0 <= nc <= 1.0 and slots == [{"object": "chair_dining", "x": 0.3, "y": -0.2, "yaw": 1.0}]
+    tracker = {"success_rate": 0.5, "tracking_score": 0.7, "env_steps": 64, "train_minutes": 0.1, "finished": True,
+               "device": "cpu:cpu (x1)", "commit": "abc"}
+    rec = physics_record(st.names[0], slots, nc, tracker)
+    assert rec["method"] == "summon_physics" and rec["placement"] == [0.3, -0.2, 1.0] and rec["object"] == "chair_dining"
+    assert (rec["success"], rec["tracking_score"], rec["device"], rec["commit"]) == (0.5, 0.7, "cpu:cpu (x1)", "abc")
+
+
+def test_cli_errors(tmp_path):
+    from inferact.cli import main
+
+    assert main(["baseline", "summon-physics", "--motion", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "r")]) == 2
+    assert main(["baseline", "summon-physics", "--motion", "proc:sit:0.45", "--layout", str(tmp_path / "nope"), "--out", str(tmp_path / "r")]) == 2
+    assert main(["baseline", "summon-suite", "--motions", str(tmp_path / "nope"), "--out", str(tmp_path / "s")]) == 2
