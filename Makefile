@@ -11,13 +11,15 @@ export MESA_SHADER_CACHE_DISABLE ?= true
 export JAX_COMPILATION_CACHE_DIR ?= $(CURDIR)/.cache/jax
 export PYTHONUNBUFFERED := 1
 
-.PHONY: setup demo test bench view clean help
+.PHONY: setup demo test bench view clean help reproduce-table1 ablation-curves
 
 help:
 	@echo "make demo   - set up .venv if missing, then write a kinematic preview (video + Rerun recording) of a built-in motion"
 	@echo "make test   - set up, then run the test suite"
 	@echo "make bench  - physics and PPO throughput benchmark (writes results/bench/)"
 	@echo "make view RUN=runs/...  - open a run's Rerun recording"
+	@echo "make reproduce-table1 [PRESET=smoke|paper] [MOTIONS=DIR]  - run (or reuse) the Table 1 suite; writes table1.md/.csv/.tex"
+	@echo "make ablation-curves [PRESET=smoke|paper] [MOTIONS=DIR]    - run (or reuse) the ablation suite; writes ablation_curves.png/.csv"
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,6 +37,12 @@ test: setup
 
 bench: setup
 	$(BIN)/inferact bench
+
+reproduce-table1: setup
+	$(BIN)/inferact suite table1 --preset $(PRESET) $(if $(MOTIONS),--motions $(MOTIONS),)
+
+ablation-curves: setup
+	$(BIN)/inferact suite ablation --preset $(PRESET) $(if $(MOTIONS),--motions $(MOTIONS),)
 
 view: setup
 	@test -n "$(RUN)" || (echo "usage: make view RUN=runs/<suite>/<method>/<motion>/s<seed>" && exit 2)

@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "inferact.layout.cli",
     "inferact.harness.bench",
     "baselines.summon.cli",
+    "inferact.harness.suite_cli",
 )
 
 

@@ -1,0 +1,101 @@
+"""The ablation figure: tracking score vs controller update, one line per variant, shaded across seeds.
+
+Each layout run's ``metrics.jsonl`` holds one ``window`` record per scored layout window with the
+window's tracking score per motion; a run's curve is their mean over motions. Runs of one variant
+(seeds x motions) are combined at each update iteration: mean line, min-max band.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from inferact.errors import InferactError
+
+CSV_COLUMNS = ("variant", "label", "iteration", "tracking_score_mean", "tracking_score_std", "tracking_score_min",
+               "tracking_score_max", "n_runs")
+
+
+def run_curve(run_dir: str | Path) -> dict[int, float]:
+    """Iteration -> tracking score (mean over the run's motions) from a layout run's ``metrics.jsonl``."""
+    path = Path(run_dir) / "metrics.jsonl"
+    curve = {}
+    if not path.is_file():
+        return curve
+    for line in path.read_text().splitlines():
+        if not line.strip():
+            continue
+        rec = json.loads(line)
+        if rec.get("kind") == "window":
+            curve[int(rec["iteration"])] = float(np.mean(list(rec["tracking_score"].values())))
+    return curve
+
+
+def combine(curves: Sequence[dict[int, float]]) -> list[dict]:
+    """Per iteration (sorted): mean, std, min, max and how many runs reached it."""
+    iterations = sorted(set().union(*curves)) if curves else []
+    out = []
+    for it in iterations:
+        vals = np.array([c[it] for c in curves if it in c])
+        out.append({"iteration": it, "mean": float(vals.mean()), "std": float(vals.std()), "min": float(vals.min()),
+                    "max": float(vals.max()), "n": int(len(vals))})
+    return out
+
+
+def variant_curves(cells) -> dict[str, tuple[str, list[dict]]]:
+    """Method name -> (label, combined curve) over the cells' run folders (methods in cell order)."""
+    groups: dict[str, tuple[str, list]] = {}
+    for cell in cells:
+        label, runs = groups.setdefault(cell.method.name, (cell.method.label, []))
+        curve = run_curve(cell.run_dir)
+        if curve:
+            runs.append(curve)
+    return {name: (label, combine(runs)) for name, (label, runs) in groups.items()}
+
+
+def format_csv(curves: dict[str, tuple[str, list[dict]]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for name, (label, points) in curves.items():
+        for p in points:
+            w.writerow([name, label, p["iteration"], f"{p['mean']:.5f}", f"{p['std']:.5f}", f"{p['min']:.5f}",
+                        f"{p['max']:.5f}", p["n"]])
+    return buf.getvalue()
+
+
+def write_curves(curves: dict[str, tuple[str, list[dict]]], out_dir: str | Path, title: str = "Ablation",
+                 stem: str = "ablation_curves") -> list[Path]:
+    """Write ``<stem>.csv`` and ``<stem>.png``; returns their paths."""
+    if not any(points for _, points in curves.values()):
+        raise InferactError("no layout run has a scored window yet; run the ablation suite first (make ablation-curves)")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, png_path = out / f"{stem}.csv", out / f"{stem}.png"
+    csv_path.write_text(format_csv(curves))
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for name, (label, points) in curves.items():
+        if not points:
+            continue
+        x = [p["iteration"] for p in points]
+        line, = ax.plot(x, [p["mean"] for p in points], marker="o" if len(points) < 8 else None, label=label)
+        ax.fill_between(x, [p["min"] for p in points], [p["max"] for p in points], color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("controller update iteration")
+    ax.set_ylabel("tracking score")
+    ax.set_title(f"{title} (mean, shaded min-max over runs)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=120)
+    plt.close(fig)
+    return [png_path, csv_path]

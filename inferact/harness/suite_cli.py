@@ -1,0 +1,224 @@
+"""``inferact suite table1|ablation|media``: run (or reuse) a suite's runs, then write its results and media.
+
+``table1``: SUMMON, SUMMON in physics, INFERACT w/ POSA labels and INFERACT on the evaluation
+motions x seeds -> ``table1.md/.csv/.tex``, a recording and a video per physics run and a
+comparison video per motion. ``ablation``: the four layout variants -> ``ablation_curves.png/.csv``.
+Every run is a subprocess of an existing CLI (spread over local GPUs by
+:func:`inferact.harness.devices.launch_runs`); finished runs are reused, a folder holding a run
+with a different command line is refused before anything starts. ``media RUN_DIR`` writes one
+run's ``trajectory.npz``, ``recording.rrd``, ``video.mp4`` (and a layout run's plots).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from inferact.errors import InferactError
+
+COMPARE_METHODS = (("reference", "reference"), ("summon_physics", "SUMMON in physics"), ("inferact", "INFERACT"))
+PAPER_VIDEO_MOTIONS = 3
+"""Comparison videos copied to ``results/videos/`` (paper preset only)."""
+
+
+def _media_fresh(run_dir: Path) -> bool:
+    stamp = run_dir / "media.json"
+    summary = run_dir / "summary.json"
+    if not (stamp.is_file() and summary.is_file() and (run_dir / "recording.rrd").is_file() and (run_dir / "video.mp4").is_file()):
+        return False
+    return json.loads(stamp.read_text()).get("summary_mtime") == summary.stat().st_mtime
+
+
+def run_cells(cells, program: tuple[str, ...]) -> tuple[list, list]:
+    """Launch every pending cell (SUMMON first: SUMMON in physics reads its layout); returns (ran, failed)."""
+    from inferact.harness.devices import RunSpec, launch_runs
+    from inferact.harness.suites import check_cell, mark_cell
+
+    states = [check_cell(c) for c in cells]  # refuses a changed config before any run starts
+    for s in states:
+        if s.done:
+            print(f"already finished: {s.cell.name}")
+    pending = [s.cell for s in states if not s.done]
+    ran, failed = [], []
+    for phase in ([c for c in pending if c.method.kind == "summon"], [c for c in pending if c.method.kind != "summon"]):
+        if not phase:
+            continue
+        specs = []
+        for c in phase:
+            mark_cell(c)
+            specs.append(RunSpec(c.name, c.command, log_path=c.run_dir / "run.log"))
+
+        def done(outcome):
+            status = "ok" if outcome.ok else f"FAILED (exit {outcome.returncode}; see {outcome.spec.log_path})"
+            print(f"{outcome.spec.name}: {status} in {outcome.wall_s:.0f} s", flush=True)
+
+        for outcome in launch_runs(specs, on_finish=done):
+            (ran if outcome.ok else failed).append(outcome)
+    return ran, failed
+
+
+def run_media_jobs(cells, program: tuple[str, ...], width: int, height: int) -> list:
+    """``inferact suite media`` for every finished physics cell whose media are missing or stale; returns failures."""
+    from inferact.harness.devices import RunSpec, launch_runs
+
+    specs = []
+    for c in cells:
+        if c.method.physics and c.summary_path.is_file() and not _media_fresh(c.run_dir):
+            specs.append(RunSpec(f"media {c.name}", program + ("suite", "media", str(c.run_dir), "--width", str(width),
+                                                               "--height", str(height)), log_path=c.run_dir / "media.log"))
+    outcomes = launch_runs(specs, on_finish=lambda o: print(f"{o.spec.name}: {'ok' if o.ok else 'FAILED, see ' + str(o.spec.log_path)}"
+                                                            f" in {o.wall_s:.0f} s", flush=True)) if specs else []
+    return [o for o in outcomes if not o.ok]
+
+
+def _reference_motion(motion):
+    from inferact.motion.load import load_motion
+    from inferact.rl.tracker import load_motion_spec
+
+    if motion.spec.startswith("proc:"):
+        return load_motion_spec(motion.spec, 30.0, "auto")
+    return load_motion(motion.spec, fps=30.0, crop="auto")
+
+
+def write_comparisons(cells, root: Path, suite: str, width: int, height: int, copy_to: Path | None) -> list[Path]:
+    """``<root>/<suite>/compare/<motion>/comparison.mp4``: reference | SUMMON in physics | INFERACT (seed 0 runs)."""
+    from inferact.eval.trajectory import Trajectory
+    from inferact.scene.catalogue import builtin_objects
+    from inferact.viz.preview import layout_from_ground_truth
+    from inferact.viz.run_media import write_comparison_video
+
+    objects = {o.name: o for o in builtin_objects()}
+    by_key = {(c.method.name, c.motion.name, c.seed): c for c in cells}
+    motions = list(dict.fromkeys(c.motion for c in cells))
+    written = []
+    for i, motion in enumerate(motions):
+        trajs = {}
+        for method, _ in COMPARE_METHODS[1:]:
+            cell = by_key.get((method, motion.name, 0))
+            path = cell.run_dir / "trajectory.npz" if cell else None
+            if path is None or not path.is_file():
+                break
+            trajs[method] = Trajectory.load(path)
+        if len(trajs) != len(COMPARE_METHODS) - 1:
+            print(f"compare {motion.name}: skipped (a seed-0 physics run has no trajectory yet)")
+            continue
+        ref = _reference_motion(motion)
+        ref_layout, gt_objects = layout_from_ground_truth(ref, list(objects.values())) if ref.layout else (None, {})
+        table = {**objects, **gt_objects}
+        panels = [("reference", ref.qpos, ref_layout)] + [(label, trajs[m].qpos, trajs[m].layout) for m, label in COMPARE_METHODS[1:]]
+        out = root / suite / "compare" / motion.name / "comparison.mp4"
+        n = write_comparison_video(out, panels, table, ref.fps, width, height)
+        print(f"compare {motion.name}: {out} ({n} frames)")
+        written.append(out)
+        if copy_to is not None and i < PAPER_VIDEO_MOTIONS:
+            copy_to.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(out, copy_to / f"{motion.name}.mp4")
+    return written
+
+
+def _results_dir(args, suite: str) -> Path:
+    if args.results:
+        return Path(args.results)
+    # smoke outputs are not results: keep them next to the runs unless told otherwise
+    return Path("results") if args.preset == "paper" else Path(args.root) / suite / "results"
+
+
+def cmd_suite(args) -> int:
+    from inferact.harness.suites import SUITES, evaluation_motions, expand_suite, get_preset, write_procedural_files
+
+    started = time.perf_counter()
+    suite = args.suite_command
+    preset = get_preset(args.preset)
+    program = (sys.executable, "-m", "inferact")
+    root = Path(args.root)
+    motions = evaluation_motions(preset, args.motions, root, suite)
+    cells = expand_suite(suite, preset, root=root, program=program, motions=motions)
+    results = _results_dir(args, suite)
+    print(f"suite {suite} ({preset.name}): {len(cells)} runs over {len(motions)} motions "
+          f"({', '.join(m.name for m in motions)}) x seeds {list(preset.seeds)}; runs under {root / suite}")
+    write_procedural_files(motions)
+    _, failed = run_cells(cells, program)
+    media_failed = [] if args.no_media else run_media_jobs(cells, program, *preset.media_size)
+    outputs = []
+    if suite == "table1":
+        from inferact.harness.table import collect_records, write_table
+
+        if not args.no_media:
+            outputs += write_comparisons(cells, root, suite, *preset.media_size,
+                                         copy_to=results / "videos" if args.preset == "paper" else None)
+        records, missing = collect_records(cells)
+        for name in missing:
+            print(f"no summary: {name}")
+        title = f"Table 1 (preset {preset.name}, motions {args.motions or 'procedural'}, seeds {list(preset.seeds)})"
+        outputs += write_table(records, [(m.name, m.label) for m in SUITES[suite]], results, title=title)
+    else:
+        from inferact.harness.curves import variant_curves, write_curves
+
+        outputs += write_curves(variant_curves(cells), results, title=f"Ablation ({preset.name})")
+    elapsed = time.perf_counter() - started
+    for path in outputs:
+        print(f"wrote {path}")
+    print(f"suite {suite} done in {elapsed / 60:.1f} min ({elapsed:.0f} s)")
+    if failed or media_failed:
+        print(f"{len(failed)} run(s) and {len(media_failed)} media job(s) failed; see their logs", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_media(args) -> int:
+    from inferact.eval.trajectory import run_trajectories
+    from inferact.scene.catalogue import builtin_objects
+    from inferact.viz.run_media import read_pseudo_labels, training_series, write_run_recording, write_run_video
+
+    run_dir = Path(args.run_dir)
+    summary = run_dir / "summary.json"
+    if not summary.is_file():
+        raise InferactError(f"{run_dir} has no summary.json; finish its training first")
+    objects = {o.name: o for o in builtin_objects()}
+    trajs = run_trajectories(run_dir)  # one compiled rollout per run; each clip from frame 0
+    layout_run = (run_dir / "generator.json").is_file()
+    distribution = json.loads((run_dir / "generator.json").read_text()) if layout_run else None
+    for i, traj in enumerate(trajs):
+        suffix = "" if i == 0 else f"_{traj.motion}"
+        traj.save(run_dir / f"trajectory{suffix}.npz")
+        labels = read_pseudo_labels(run_dir / "pseudo_labels.csv", traj.motion) if layout_run else None
+        slot = distribution["motions"][i]["slots"][0] if distribution else None
+        write_run_recording(run_dir / f"recording{suffix}.rrd", traj, objects, pseudo_labels=labels,
+                            training=training_series(run_dir / "metrics.jsonl", traj.motion) if layout_run else None,
+                            generator_slot=slot)
+        n = write_run_video(run_dir / f"video{suffix}.mp4", traj, objects, args.width, args.height, label=traj.motion)
+        print(f"{traj.motion}: {traj.num_frames} frames simulated; video {n} frames")
+    if layout_run:
+        from inferact.viz.plots import plot_contact_values, plot_object_probabilities
+
+        plot_object_probabilities(distribution, run_dir / "object_probabilities.png")
+        plot_contact_values({t.motion: read_pseudo_labels(run_dir / "pseudo_labels.csv", t.motion) for t in trajs},
+                            run_dir / "contact_values.png", fps=trajs[0].fps)
+    (run_dir / "media.json").write_text(json.dumps({"summary_mtime": summary.stat().st_mtime,
+                                                    "size": [args.width, args.height]}) + "\n")
+    print(f"wrote media in {run_dir}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("suite", help="paper artefacts: Table 1 and the ablation curves from (reused) suite runs")
+    s = p.add_subparsers(dest="suite_command", metavar="SUITE", required=True)
+    for name, help_text in (("table1", "SUMMON / SUMMON in physics / INFERACT w/ POSA / INFERACT -> table1.md, .csv, .tex"),
+                            ("ablation", "full / no_pose_prior / plain_rl / no_contact_gate -> ablation_curves.png, .csv")):
+        t = s.add_parser(name, help=help_text)
+        t.add_argument("--preset", default="smoke", choices=("smoke", "paper"),
+                       help="smoke: one short sit motion, 1 seed, tiny PPO (2-core CPU); paper: 4 motions x 3 seeds (GPU)")
+        t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz) instead of the procedural motions; "
+                                                        "its sit / lie clips are used, cropped to the interaction")
+        t.add_argument("--root", default="runs", help="where run folders go (default runs/)")
+        t.add_argument("--results", default=None, help="output folder (default: results/ for paper, runs/<suite>/results/ for smoke)")
+        t.add_argument("--no-media", action="store_true", help="skip recordings, videos and plots")
+        t.set_defaults(func=cmd_suite)
+    m = s.add_parser("media", help="one trained run's trajectory.npz, recording.rrd, video.mp4 (+ a layout run's plots)")
+    m.add_argument("run_dir")
+    m.add_argument("--width", type=int, default=320)
+    m.add_argument("--height", type=int, default=240)
+    m.set_defaults(func=cmd_media)

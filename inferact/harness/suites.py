@@ -1,0 +1,262 @@
+"""Suites as data: which methods, motions and seeds make a paper artefact, and the run list they expand to.
+
+A suite cell is one (method, motion, seed); its run folder is
+``<root>/<suite>/<method>/<motion>/s<seed>/`` and its command line is one of the existing
+CLIs (``inferact baseline summon``, ``inferact baseline summon-physics``, ``inferact layout
+train``), run as a subprocess by :mod:`inferact.harness.suite_cli`. Nothing here imports JAX.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from inferact.errors import InferactError
+from inferact.harness.run_dir import run_path
+
+
+@dataclass(frozen=True)
+class Method:
+    """One row of a table (or one line of the ablation figure)."""
+
+    name: str
+    """Run-folder name and key into ``paper/table1.json``."""
+    label: str
+    """Human-readable name for tables and plots."""
+    kind: str
+    """'summon' (kinematic), 'summon_physics' (tracker on SUMMON's layout) or 'layout' (INFERACT dual optimisation)."""
+    variant: str | None = None
+    """Layout-run variant (ablations.variants) for kind 'layout'."""
+
+    @property
+    def physics(self) -> bool:
+        """Whether the run trains a controller (and so gets a recording and a video)."""
+        return self.kind != "summon"
+
+
+TABLE1_METHODS = (
+    Method("summon", "SUMMON", "summon"),
+    Method("summon_physics", "SUMMON in physics", "summon_physics"),
+    Method("inferact_posa", "Ours w/ POSA", "layout", "posa_labels"),
+    Method("inferact", "Ours", "layout", "full"),
+)
+ABLATION_METHODS = (
+    Method("full", "full", "layout", "full"),
+    Method("no_pose_prior", "no pose prior", "layout", "no_pose_prior"),
+    Method("plain_rl", "plain RL", "layout", "plain_rl"),
+    Method("no_contact_gate", "no contact gate", "layout", "no_contact_gate"),
+)
+SUITES = {"table1": TABLE1_METHODS, "ablation": ABLATION_METHODS}
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Sizes of a suite run: which procedural motions, how many seeds, and the config overrides of every run."""
+
+    name: str
+    procedural: tuple[str, ...]
+    """Procedural motion specs (``proc:KIND:HEIGHT``) used when no motion folder is given."""
+    seeds: tuple[int, ...]
+    """Training seeds of every cell."""
+    tracker_set: tuple[str, ...] = ()
+    """``--set`` overrides of SUMMON-in-physics (tracker config keys)."""
+    layout_set: tuple[str, ...] = ()
+    """``--set`` overrides of INFERACT layout runs (layout config keys)."""
+    media_size: tuple[int, int] = (320, 240)
+    """Width, height of per-run videos (multiples of 16 for H.264)."""
+
+
+# PPO sizes known to work on a 2-core CPU (the MJX env hangs at 32 envs x 16 steps there).
+_SMOKE_PPO = ("ppo.num_envs=8", "ppo.unroll_length=4", "ppo.num_minibatches=2", "ppo.update_epochs=1",
+              "ppo.num_timesteps=192", "ppo.log_interval=1", "ppo.checkpoint_interval=3", "eval.num_rollouts=2")
+PRESETS = {
+    "smoke": Preset("smoke", ("proc:sit:0.45",), (0,), tracker_set=_SMOKE_PPO + ("eval_interval=0",),
+                    layout_set=_SMOKE_PPO),
+    "paper": Preset("paper", ("proc:sit:0.25", "proc:sit:0.45", "proc:sit:0.75", "proc:lie:0.2"), (0, 1, 2),
+                    media_size=(480, 368)),
+}
+
+
+@dataclass(frozen=True)
+class EvalMotion:
+    """One evaluation motion: its folder name and how the CLIs are told about it."""
+
+    name: str
+    """Motion name (the run-folder component), e.g. ``sit_h0.45_s0`` or ``chair_mo``."""
+    spec: str
+    """What ``--motion`` gets: ``proc:sit:0.45`` or a clip path."""
+    kind: str
+    """Interaction of the clip: 'sit' or 'lie'."""
+    file: str | None = None
+    """A motion file for CLIs that need one (kinematic SUMMON): the clip itself, or the procedural motion saved as .npz."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of a suite."""
+
+    suite: str
+    method: Method
+    motion: EvalMotion
+    seed: int
+    run_dir: Path
+    command: tuple[str, ...]
+
+    @property
+    def name(self) -> str:
+        return f"{self.suite}/{self.method.name}/{self.motion.name}/s{self.seed}"
+
+    @property
+    def summary_path(self) -> Path:
+        """The file whose presence (and ``finished``) marks the run as done."""
+        return self.run_dir / ("summon.json" if self.method.kind == "summon" else "summary.json")
+
+    def identity(self) -> dict:
+        """What defines the run (written to ``cell.json``; a different one in the same folder is refused)."""
+        return {"suite": self.suite, "method": self.method.name, "motion": self.motion.name, "seed": self.seed,
+                "command": list(self.command[self._program_args():])}
+
+    def _program_args(self) -> int:
+        # the interpreter path may differ between machines; the arguments define the run
+        return 3 if self.command[1:3] == ("-m", "inferact") else 1
+
+
+def procedural_motion(spec: str) -> EvalMotion:
+    """The :class:`EvalMotion` of a ``proc:KIND:HEIGHT[:SEED]`` spec (name as :func:`synthesize` gives it)."""
+    parts = spec.split(":")
+    if len(parts) not in (3, 4) or parts[0] != "proc":
+        raise InferactError(f"procedural motion spec {spec!r} must look like proc:sit:0.45 or proc:lie:0.2:3")
+    try:
+        height, seed = float(parts[2]), int(parts[3]) if len(parts) == 4 else 0
+    except ValueError:
+        raise InferactError(f"procedural motion spec {spec!r}: height must be a number and seed an integer") from None
+    if parts[1] not in ("sit", "lie"):
+        raise InferactError(f"evaluation motions are sit or lie interactions, got {spec!r}")
+    return EvalMotion(f"{parts[1]}_h{height:.2f}_s{seed}", spec, parts[1])
+
+
+def folder_motions(folder: str | Path) -> list[EvalMotion]:
+    """Every clip of ``folder`` whose first interaction window is sit or lie (cropped to it by the CLIs)."""
+    from inferact.motion.crop import interaction_windows
+    from inferact.motion.load import load_motion
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InferactError(f"MOTIONS={folder}: not a folder; pass a folder of .npy / .npz clips (e.g. ../shared/data/motions)")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".npy", ".npz"))
+    if not files:
+        raise InferactError(f"MOTIONS={folder}: no .npy or .npz clips in it")
+    out = []
+    for path in files:
+        kind = interaction_windows(load_motion(path))[0].kind
+        if kind in ("sit", "lie"):
+            out.append(EvalMotion(path.stem, str(path), kind, str(path)))
+    if not out:
+        raise InferactError(f"MOTIONS={folder}: none of its {len(files)} clips has a sit or lie interaction")
+    return out
+
+
+def evaluation_motions(preset: Preset, motions_dir: str | Path | None = None, root: str | Path = "runs",
+                       suite: str = "table1") -> list[EvalMotion]:
+    """The preset's procedural motions (with their .npz path under ``<root>/<suite>/motions/``), or a folder's clips."""
+    if motions_dir:
+        return folder_motions(motions_dir)
+    motions = [procedural_motion(spec) for spec in preset.procedural]
+    return [EvalMotion(m.name, m.spec, m.kind, str(Path(root) / suite / "motions" / f"{m.name}.npz")) for m in motions]
+
+
+def get_preset(name: str) -> Preset:
+    if name not in PRESETS:
+        raise InferactError(f"unknown preset {name!r}; use one of {', '.join(PRESETS)}")
+    return PRESETS[name]
+
+
+def cell_command(method: Method, motion: EvalMotion, seed: int, preset: Preset, run_dir: Path,
+                 program: tuple[str, ...], summon_dir: Path | None = None) -> tuple[str, ...]:
+    """The CLI call of one cell (``program`` is how ``inferact`` is started, e.g. ``(python, -m, inferact)``)."""
+    out = ("--out", str(run_dir))
+    if method.kind == "summon":
+        # every object is tried (no class given), as SUMMON would on a real clip
+        crop = () if motion.spec.startswith("proc:") else ("--crop", "auto")
+        return program + ("baseline", "summon", "--motion", str(motion.file)) + crop + out
+    common = ("--motion", motion.spec, "--preset", preset.name, "--seed", str(seed), "--quiet")
+    if method.kind == "summon_physics":
+        # the kinematic SUMMON cell's layout (same motion, seed 0: SUMMON is deterministic), so both rows share it
+        layout = ("--layout", str(summon_dir)) if summon_dir is not None else ()
+        return program + ("baseline", "summon-physics") + common + layout + out + \
+            (("--set",) + preset.tracker_set if preset.tracker_set else ())
+    if method.kind == "layout":
+        return program + ("layout", "train", "--variant", str(method.variant)) + common + out + \
+            (("--set",) + preset.layout_set if preset.layout_set else ())
+    raise InferactError(f"method {method.name!r} has unknown kind {method.kind!r}")
+
+
+def expand_suite(suite: str, preset: str | Preset = "smoke", motions_dir: str | Path | None = None,
+                 root: str | Path = "runs", program: tuple[str, ...] | None = None,
+                 motions: list[EvalMotion] | None = None) -> list[Cell]:
+    """Every cell of ``suite`` (methods x motions x seeds), in that order."""
+    if suite not in SUITES:
+        raise InferactError(f"unknown suite {suite!r}; use one of {', '.join(SUITES)}")
+    p = get_preset(preset) if isinstance(preset, str) else preset
+    program = program or (sys.executable, "-m", "inferact")
+    motions = motions if motions is not None else evaluation_motions(p, motions_dir, root, suite)
+    cells = []
+    has_summon = any(m.kind == "summon" for m in SUITES[suite])
+    for method in SUITES[suite]:
+        seeds = (0,) if method.kind == "summon" else p.seeds  # kinematic SUMMON has no seed
+        for motion in motions:
+            for seed in seeds:
+                d = run_path(suite, method.name, motion.name, seed, root)
+                summon_dir = run_path(suite, "summon", motion.name, 0, root) if method.kind == "summon_physics" and has_summon else None
+                cells.append(Cell(suite, method, motion, seed, d, cell_command(method, motion, seed, p, d, program, summon_dir)))
+    return cells
+
+
+def write_procedural_files(motions: list[EvalMotion]) -> None:
+    """Save procedural motions as .npz for the CLIs that need a file (idempotent)."""
+    from inferact.motion.motion import save_npz
+    from inferact.motion.procedural import synthesize
+
+    for m in motions:
+        if not m.spec.startswith("proc:") or m.file is None or Path(m.file).is_file():
+            continue
+        parts = m.spec.split(":")
+        motion = synthesize(parts[1], float(parts[2]), seed=int(parts[3]) if len(parts) == 4 else 0)
+        Path(m.file).parent.mkdir(parents=True, exist_ok=True)
+        save_npz(motion, m.file)
+
+
+@dataclass
+class CellState:
+    """Where a cell stands before launching."""
+
+    cell: Cell
+    done: bool
+    reason: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+def check_cell(cell: Cell) -> CellState:
+    """Done (finished summary present, same ``cell.json``), pending, or an error for a different run in the folder."""
+    path = cell.run_dir / "cell.json"
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if old != cell.identity():
+            raise InferactError(f"{cell.run_dir} holds a run with a different config (cell.json differs); "
+                                f"delete that folder or pick another --root")
+    if cell.summary_path.is_file():
+        summary = json.loads(cell.summary_path.read_text())
+        finished = cell.method.kind == "summon" or summary.get("finished", True) is not False
+        if finished:
+            return CellState(cell, True, "already finished")
+    return CellState(cell, False)
+
+
+def mark_cell(cell: Cell) -> Path:
+    """Write ``cell.json`` (the identity of the run about to start)."""
+    cell.run_dir.mkdir(parents=True, exist_ok=True)
+    path = cell.run_dir / "cell.json"
+    path.write_text(json.dumps(cell.identity(), indent=2) + "\n")
+    return path

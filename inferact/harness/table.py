@@ -1,0 +1,190 @@
+"""Table 1 from a suite's run folders: tracking score and success rate per method, next to the paper's numbers.
+
+One record per run (method, motion, seed, tracking score, success) is read from the run's
+summary; rows aggregate them as mean ± std (population std, over seeds and motions together),
+a second table per motion. Kinematic SUMMON has no tracking score and its success is its
+non-collision score >= 0.85 (as its ``summon.json`` reports it).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from inferact.errors import InferactError
+
+DASH = "—"
+PAPER_TABLE = Path(__file__).resolve().parents[2] / "paper" / "table1.json"
+CSV_COLUMNS = ("method", "label", "tracking_score", "tracking_score_std", "success_rate", "success_rate_std",
+               "paper_tracking_score", "paper_success_rate", "n_runs")
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """The Table 1 numbers of one run."""
+
+    method: str
+    motion: str
+    seed: int
+    tracking_score: float | None
+    success: float
+
+
+@dataclass(frozen=True)
+class Row:
+    """One aggregated row (a method, optionally one motion)."""
+
+    method: str
+    label: str
+    motion: str | None
+    tracking_score: float | None
+    tracking_score_std: float | None
+    success_rate: float
+    success_rate_std: float
+    n_runs: int
+    paper_tracking_score: float | None = None
+    paper_success_rate: float | None = None
+
+
+def record_from_summary(method: str, kind: str, motion: str, seed: int, summary: dict) -> RunRecord:
+    """A :class:`RunRecord` from a run's ``summary.json`` (``summon.json`` for kinematic SUMMON)."""
+    if kind == "summon":
+        return RunRecord(method, motion, seed, None, float(bool(summary["success"])))
+    if kind == "layout" and "records" in summary:
+        rec = next((r for r in summary["records"] if r["motion"] == motion), summary["records"][0])
+        return RunRecord(method, motion, seed, float(rec["tracking_score"]), float(rec["success"]))
+    return RunRecord(method, motion, seed, float(summary["tracking_score"]), float(summary["success"]))
+
+
+def collect_records(cells) -> tuple[list[RunRecord], list[str]]:
+    """Records of every suite cell with a summary, and the names of the cells without one."""
+    records, missing = [], []
+    for cell in cells:
+        if not cell.summary_path.is_file():
+            missing.append(cell.name)
+            continue
+        summary = json.loads(cell.summary_path.read_text())
+        records.append(record_from_summary(cell.method.name, cell.method.kind, cell.motion.name, cell.seed, summary))
+    return records, missing
+
+
+def load_paper(path: str | Path = PAPER_TABLE) -> dict[str, dict]:
+    """``paper/table1.json`` rows by method name."""
+    data = json.loads(Path(path).read_text())
+    return {r["method"]: r for r in data["rows"]}
+
+
+def _stats(values: Sequence[float | None]) -> tuple[float | None, float | None]:
+    vals = [v for v in values if v is not None]
+    if not vals:
+        return None, None
+    return float(np.mean(vals)), float(np.std(vals))
+
+
+def aggregate(records: Iterable[RunRecord], methods: Sequence[tuple[str, str]], paper: dict[str, dict] | None = None,
+              per_motion: bool = False) -> list[Row]:
+    """Rows in ``methods`` order ((name, label) pairs); per motion too when asked (motions in first-seen order)."""
+    records = list(records)
+    paper = paper or {}
+    rows = []
+    for name, label in methods:
+        mine = [r for r in records if r.method == name]
+        groups = [(None, mine)] if not per_motion else [(m, [r for r in mine if r.motion == m]) for m in dict.fromkeys(r.motion for r in mine)]
+        for motion, group in groups:
+            if not group:
+                continue
+            t, t_std = _stats([r.tracking_score for r in group])
+            s, s_std = _stats([r.success for r in group])
+            p = paper.get(name, {})
+            rows.append(Row(name, label, motion, t, t_std, s, s_std, len(group),
+                            p.get("tracking_score"), p.get("success_rate")))
+    return rows
+
+
+def _pm(mean: float | None, std: float | None, sep: str = " ± ") -> str:
+    return DASH if mean is None else f"{mean:.3f}{sep}{std:.3f}"
+
+
+def _num(value: float | None) -> str:
+    return DASH if value is None else f"{value:.2f}"
+
+
+def format_markdown(rows: Sequence[Row], motion_rows: Sequence[Row], title: str) -> str:
+    lines = [f"# {title}", "",
+             "Mean ± std over every run of a method (seeds × motions). SUMMON (kinematic) has no tracking score; "
+             "its success is non-collision ≥ 0.85.", "",
+             "| Method | Tracking score | Success rate | Paper tracking score | Paper success rate | Runs |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.label} | {_pm(r.tracking_score, r.tracking_score_std)} | {_pm(r.success_rate, r.success_rate_std)} | "
+                     f"{_num(r.paper_tracking_score)} | {_num(r.paper_success_rate)} | {r.n_runs} |")
+    lines += ["", "## Per motion", "", "| Method | Motion | Tracking score | Success rate | Runs |", "|---|---|---|---|---|"]
+    for r in motion_rows:
+        lines.append(f"| {r.label} | {r.motion} | {_pm(r.tracking_score, r.tracking_score_std)} | "
+                     f"{_pm(r.success_rate, r.success_rate_std)} | {r.n_runs} |")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(value: float | None) -> str:
+    return "" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.4f}"
+
+
+def format_csv(rows: Sequence[Row]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for r in rows:
+        w.writerow([r.method, r.label, _cell(r.tracking_score), _cell(r.tracking_score_std), _cell(r.success_rate),
+                    _cell(r.success_rate_std), _cell(r.paper_tracking_score), _cell(r.paper_success_rate), r.n_runs])
+    return buf.getvalue()
+
+
+def _tex_escape(text: str) -> str:
+    return text.replace("\\", r"\textbackslash{}").replace("_", r"\_").replace("&", r"\&").replace("%", r"\%")
+
+
+def _tex_pm(mean: float | None, std: float | None) -> str:
+    return "--" if mean is None else f"${mean:.3f} \\pm {std:.3f}$"
+
+
+def format_tex(rows: Sequence[Row], motion_rows: Sequence[Row], caption: str) -> str:
+    """A booktabs table; ``caption`` is LaTeX already (escape plain text with :func:`_tex_escape`)."""
+    def paper(v):
+        return "--" if v is None else f"{v:.2f}"
+
+    lines = [r"\begin{table}[t]", r"\centering", r"\begin{tabular}{lccccr}", r"\toprule",
+             r"Method & Tracking score & Success rate & Paper tracking & Paper success & Runs \\", r"\midrule"]
+    for r in rows:
+        lines.append(f"{_tex_escape(r.label)} & {_tex_pm(r.tracking_score, r.tracking_score_std)} & "
+                     f"{_tex_pm(r.success_rate, r.success_rate_std)} & {paper(r.paper_tracking_score)} & "
+                     f"{paper(r.paper_success_rate)} & {r.n_runs} \\\\")
+    lines += [r"\midrule", r"\multicolumn{6}{l}{\emph{Per motion}} \\"]
+    for r in motion_rows:
+        lines.append(f"{_tex_escape(r.label)} ({_tex_escape(str(r.motion))}) & {_tex_pm(r.tracking_score, r.tracking_score_std)} & "
+                     f"{_tex_pm(r.success_rate, r.success_rate_std)} & & & {r.n_runs} \\\\")
+    lines += [r"\bottomrule", r"\end{tabular}", f"\\caption{{{caption}}}", r"\label{tab:table1}", r"\end{table}"]
+    return "\n".join(lines) + "\n"
+
+
+def write_table(records: Sequence[RunRecord], methods: Sequence[tuple[str, str]], out_dir: str | Path,
+                title: str = "Table 1", paper: dict[str, dict] | None = None, stem: str = "table1") -> list[Path]:
+    """Write ``<stem>.md``, ``.csv`` and ``.tex`` into ``out_dir``; returns their paths."""
+    if not records:
+        raise InferactError("no finished runs to tabulate; run the suite first (make reproduce-table1)")
+    paper = load_paper() if paper is None else paper
+    rows = aggregate(records, methods, paper)
+    motion_rows = aggregate(records, methods, paper, per_motion=True)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / f"{stem}.md", out / f"{stem}.csv", out / f"{stem}.tex"]
+    paths[0].write_text(format_markdown(rows, motion_rows, title))
+    paths[1].write_text(format_csv(rows))
+    paths[2].write_text(format_tex(rows, motion_rows, f"{_tex_escape(title)}: tracking score and success rate (mean $\\pm$ std over seeds and motions)"))
+    return paths
