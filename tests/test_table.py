@@ -1,6 +1,7 @@
 """Table 1 formatter: golden md / csv / tex on a fixed set of run summaries, and reading summaries per method."""
 
 import csv
+import json
 import io
 from pathlib import Path
 
@@ -60,3 +61,26 @@ def test_records_from_each_summary_kind():
 def test_no_records_is_a_user_error(tmp_path):
     with pytest.raises(InferactError, match="no finished runs"):
         write_table([], METHODS, tmp_path)
+
+
+def test_ablation_curves_from_window_records(tmp_path):
+    from inferact.harness.curves import format_csv, variant_curves, write_curves
+    from inferact.harness.suites import expand_suite
+
+    cells = expand_suite("ablation", "smoke", root=tmp_path, program=("inferact",))
+    for i, cell in enumerate(cells[:2]):
+        cell.run_dir.mkdir(parents=True)
+        lines = [{"kind": "train", "iteration": 1}] + [
+            {"kind": "window", "iteration": it, "tracking_score": {cell.motion.name: 0.1 * it + 0.05 * i}} for it in (2, 4, 6)]
+        (cell.run_dir / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in lines) + "\n")
+    curves = variant_curves(cells)
+    assert list(curves) == ["full", "no_pose_prior", "plain_rl", "no_contact_gate"]
+    label, points = curves["no_pose_prior"]
+    assert label == "no pose prior" and [p["iteration"] for p in points] == [2, 4, 6]
+    assert points[0]["mean"] == pytest.approx(0.25) and points[0]["n"] == 1 and curves["plain_rl"][1] == []
+    rows = format_csv(curves).splitlines()
+    assert rows[0].startswith("variant,label,iteration,tracking_score_mean") and len(rows) == 1 + 6
+    png, csv_path = write_curves(curves, tmp_path / "results")
+    assert png.read_bytes()[:4] == b"\x89PNG" and csv_path.read_text() == format_csv(curves)
+    with pytest.raises(InferactError, match="no layout run"):
+        write_curves(variant_curves(cells[2:]), tmp_path / "empty")

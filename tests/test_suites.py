@@ -1,0 +1,122 @@
+"""Suites expand to the right runs (both presets, a motion folder); a changed run is refused; a killed tracker run resumes."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from inferact.errors import InferactError
+from inferact.harness.suites import PRESETS, check_cell, expand_suite, folder_motions, mark_cell
+from inferact.motion.motion import save_npz
+from inferact.motion.procedural import synthesize
+
+PROGRAM = ("inferact",)
+
+
+def _arg(command, flag):
+    return command[command.index(flag) + 1]
+
+
+def test_smoke_table1_is_one_sit_motion_one_seed(tmp_path):
+    cells = expand_suite("table1", "smoke", root=tmp_path, program=PROGRAM)
+    assert [c.method.name for c in cells] == ["summon", "summon_physics", "inferact_posa", "inferact"]
+    assert {c.motion.name for c in cells} == {"sit_h0.45_s0"} and {c.seed for c in cells} == {0}
+    by = {c.method.name: c for c in cells}
+    assert by["inferact"].run_dir == tmp_path / "table1" / "inferact" / "sit_h0.45_s0" / "s0"
+    assert by["inferact"].command[:3] == ("inferact", "layout", "train") and _arg(by["inferact"].command, "--variant") == "full"
+    assert _arg(by["inferact_posa"].command, "--variant") == "posa_labels"
+    assert _arg(by["summon"].command, "--motion") == str(tmp_path / "table1" / "motions" / "sit_h0.45_s0.npz")
+    physics = by["summon_physics"].command
+    assert physics[1:3] == ("baseline", "summon-physics") and _arg(physics, "--layout") == str(by["summon"].run_dir)
+    for c in cells[1:]:  # sizes known to work on a 2-core CPU (the MJX env hangs at 32 envs x 16 steps)
+        sets = dict(s.split("=") for s in c.command[c.command.index("--set") + 1:])
+        assert int(sets["ppo.num_envs"]) <= 8 and int(sets["ppo.unroll_length"]) <= 4 and _arg(c.command, "--preset") == "smoke"
+
+
+def test_paper_suites_cover_motions_and_seeds(tmp_path):
+    table = expand_suite("table1", "paper", root=tmp_path, program=PROGRAM)
+    motions = {"sit_h0.25_s0", "sit_h0.45_s0", "sit_h0.75_s0", "lie_h0.20_s0"}
+    assert {c.motion.name for c in table} == motions
+    assert len([c for c in table if c.method.name == "summon"]) == 4  # kinematic SUMMON is deterministic: one run per motion
+    assert len([c for c in table if c.method.name == "inferact"]) == 12 and len(table) == 4 + 3 * 12
+    ablation = expand_suite("ablation", "paper", root=tmp_path, program=PROGRAM)
+    assert len(ablation) == 4 * 4 * 3
+    assert {_arg(c.command, "--variant") for c in ablation} == {"full", "no_pose_prior", "plain_rl", "no_contact_gate"}
+    assert all("--set" not in c.command for c in ablation) and PRESETS["paper"].seeds == (0, 1, 2)
+    assert len({c.run_dir for c in table + ablation}) == len(table) + len(ablation)
+
+
+def test_motion_folder_keeps_sit_and_lie_clips(tmp_path):
+    folder = tmp_path / "clips"
+    folder.mkdir()
+    for kind, height in (("sit", 0.45), ("lie", 0.2), ("vault", 0.2)):
+        save_npz(synthesize(kind, height), folder / f"my_{kind}.npz")
+    (folder / "notes.txt").write_text("not a clip")
+    motions = folder_motions(folder)
+    assert [(m.name, m.kind) for m in motions] == [("my_lie", "lie"), ("my_sit", "sit")]
+    cells = expand_suite("ablation", "smoke", motions_dir=folder, root=tmp_path, program=PROGRAM)
+    assert len(cells) == 4 * 2 and {_arg(c.command, "--motion") for c in cells} == {str(folder / "my_lie.npz"), str(folder / "my_sit.npz")}
+    summon = expand_suite("table1", "smoke", motions_dir=folder, root=tmp_path, program=PROGRAM)[0]
+    assert summon.method.name == "summon" and _arg(summon.command, "--crop") == "auto"
+    with pytest.raises(InferactError, match="not a folder"):
+        folder_motions(tmp_path / "missing")
+    with pytest.raises(InferactError, match="unknown preset"):
+        expand_suite("table1", "huge", root=tmp_path)
+    with pytest.raises(InferactError, match="unknown suite"):
+        expand_suite("table2", "smoke", root=tmp_path)
+
+
+def test_finished_runs_are_reused_and_a_changed_config_is_refused(tmp_path):
+    cell = expand_suite("table1", "smoke", root=tmp_path, program=PROGRAM)[2]
+    assert not check_cell(cell).done
+    mark_cell(cell)
+    (cell.run_dir / "summary.json").write_text(json.dumps({"finished": False}))
+    assert not check_cell(cell).done  # stopped early: the CLI resumes it
+    (cell.run_dir / "summary.json").write_text(json.dumps({"finished": True}))
+    assert check_cell(cell).done
+    # the same folder asked for with other settings (e.g. the paper preset's PPO) is refused, not overwritten
+    changed = expand_suite("table1", "paper", root=tmp_path, program=PROGRAM)
+    other = next(c for c in changed if c.run_dir == cell.run_dir)
+    with pytest.raises(InferactError, match="different config"):
+        check_cell(other)
+
+
+def _train_records(path: Path) -> list[int]:
+    return [int(json.loads(line)["iteration"]) for line in path.read_text().splitlines()
+            if line.strip() and json.loads(line)["kind"] == "train"]
+
+
+def test_killed_tracker_run_resumes_from_its_checkpoint(tmp_path):
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "inferact", "track", "train", "--motion", "proc:sit:0.45", "--quiet", "--out", str(out),
+               "--set", "ppo.num_envs=8", "ppo.unroll_length=4", "ppo.num_minibatches=2", "ppo.update_epochs=1",
+               "ppo.num_timesteps=1280", "ppo.checkpoint_interval=1", "ppo.log_interval=1", "ppo.keep_checkpoints=100",
+               "eval.num_rollouts=1", "eval_interval=0"]
+    env = dict(os.environ, JAX_PLATFORMS="cpu")
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.time() + 600
+        while not (out / "checkpoints").is_dir() or not any((out / "checkpoints").iterdir()):
+            assert proc.poll() is None, proc.stdout.read().decode()[-2000:]
+            assert time.time() < deadline, "no checkpoint within 10 minutes"
+            time.sleep(0.2)
+        time.sleep(0.3)
+        proc.kill()
+    finally:
+        proc.wait()
+    assert not (out / "summary.json").exists(), "the run finished before it was killed; the test needs more iterations"
+    saved = sorted(int(p.name.split("_")[1]) for p in (out / "checkpoints").iterdir() if p.name.startswith("ckpt_"))
+    before = _train_records(out / "metrics.jsonl")
+    assert saved and max(saved) < 40
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    after = _train_records(out / "metrics.jsonl")[len(before):]
+    last = max(saved)
+    # the rerun continued after a saved checkpoint (not from iteration 1) and went on to the end
+    assert after and after[0] > 1 and after[0] - 1 in saved and after[0] - 1 <= last + 1, (saved, before, after)
+    assert after[-1] == 40 and json.loads((out / "train_state.json").read_text())["iteration"] == 40
+    assert json.loads((out / "summary.json").read_text())["finished"]
