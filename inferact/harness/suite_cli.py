@@ -75,11 +75,14 @@ def run_media_jobs(cells, program: tuple[str, ...], width: int, height: int) -> 
 
 
 def _reference_motion(motion):
+    """The evaluation motion at the control rate (30 Hz), cropped as the runs saw it; no JAX import here."""
     from inferact.motion.load import load_motion
-    from inferact.rl.tracker import load_motion_spec
 
     if motion.spec.startswith("proc:"):
-        return load_motion_spec(motion.spec, 30.0, "auto")
+        from inferact.motion.procedural import synthesize
+
+        parts = motion.spec.split(":")
+        return synthesize(parts[1], float(parts[2]), seed=int(parts[3]) if len(parts) == 4 else 0, fps=30.0)
     return load_motion(motion.spec, fps=30.0, crop="auto")
 
 
