@@ -186,7 +186,7 @@ def render_fixed(qpos: np.ndarray, layout: Layout | None, objects: Mapping[str, 
 
 def write_run_video(path: str | Path, traj: Trajectory, objects: Mapping[str, ObjectSpec] | Sequence[ObjectSpec] | None = None,
                     width: int = 320, height: int = 240, label: str | None = None) -> int:
-    """``video.mp4`` of the simulated rollout with its reference ghost-free (one frame per trajectory row); returns frames."""
+    """``video.mp4`` of the simulated rollout (one frame per trajectory row, camera framing it and its reference); returns frames."""
     from inferact.viz.video import write_h264
 
     table = resolve_objects(traj.layout, objects)
