@@ -52,13 +52,15 @@ class TrackConfig:
     """Evaluation protocol."""
 
 
-def resolve_config(config: TrackConfig, overrides: dict | None = None) -> TrackConfig:
+def resolve_config(config: TrackConfig) -> TrackConfig:
     """Fill PPO settings from the preset and apply seed/network sizes that depend on the run."""
     from inferact.scene.catalogue import builtin_objects
 
     ppo = ppo_preset(config.preset)
-    if overrides and "ppo" in overrides:
-        ppo = overrides["ppo"]
+    if config.preset == "smoke":
+        # On the 2-core CPU, XLA:CPU stalls (idle threads, never returns) executing a PPO
+        # iteration of the MJX env at 32 envs; 4-8 envs run. The smoke tracker stays there.
+        ppo = ppo.replace(num_envs=8, unroll_length=8, num_minibatches=2, update_epochs=2, num_timesteps=8 * 8 * 10)
     network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=len(builtin_objects()))
     return dataclasses.replace(config, ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
 
