@@ -45,7 +45,11 @@ class NetworkConfig:
     action_std: float = math.exp(-2.9)
     """Fixed standard deviation of every action dimension (ASE/AMP action_std exp(-2.9))."""
     policy_output_scale: float = 0.01
-    """Init scale of the policy's last layer, so the initial mean action is near zero."""
+    """Init scale of the policy's last layer, so the initial mean action is near its bias."""
+    action_bias_init: tuple[float, ...] = ()
+    """Initial bias of the policy's output (one value per action; empty = zeros). The tracker
+    sets it to the reference clips' mean pose, so an untrained policy holds a human pose instead
+    of the joints' mid-range (which folds the character up); it is trained like any bias."""
 
     @property
     def flat_dim(self) -> int:
@@ -69,6 +73,8 @@ class NetworkConfig:
                 f"network hidden_sizes={self.hidden_sizes} must be a non-empty list of positive widths")
         require(self.activation in ACTIVATIONS,
                 f"network activation {self.activation!r} is unknown; use one of {', '.join(ACTIVATIONS)}")
+        require(all(math.isfinite(b) and abs(b) <= 1.0 for b in self.action_bias_init),
+                "network action_bias_init values must be finite and within [-1, 1]")
         require(self.action_std > 0 and math.isfinite(self.action_std),
                 f"network action_std={self.action_std} must be a positive finite number")
 
@@ -180,6 +186,8 @@ class PPOConfig:
         _check_keys(cls, values, "ppo")
         if "hidden_sizes" in net:
             net["hidden_sizes"] = tuple(int(h) for h in net["hidden_sizes"])
+        if "action_bias_init" in net:
+            net["action_bias_init"] = tuple(float(b) for b in net["action_bias_init"])
         return cls(network=NetworkConfig(**net), **values)
 
     def replace(self, **changes) -> "PPOConfig":

@@ -59,6 +59,7 @@ class MLPHead(nn.Module):
     config: NetworkConfig
     out_size: int
     out_scale: float = 1.0
+    out_bias: tuple[float, ...] = ()
 
     @nn.compact
     def __call__(self, obs_normalised: jax.Array, obs_raw: jax.Array) -> jax.Array:
@@ -67,7 +68,9 @@ class MLPHead(nn.Module):
         for i, width in enumerate(self.config.hidden_sizes):
             x = act(nn.Dense(int(width), name=f"hidden_{i}")(x))
         init = nn.initializers.variance_scaling(self.out_scale, "fan_in", "truncated_normal")
-        return nn.Dense(self.out_size, kernel_init=init, name="out")(x)
+        bias = jnp.asarray(self.out_bias, jnp.float32) if self.out_bias else None
+        bias_init = (lambda *_: bias) if bias is not None else nn.initializers.zeros
+        return nn.Dense(self.out_size, kernel_init=init, bias_init=bias_init, name="out")(x)
 
 
 @struct.dataclass
@@ -93,7 +96,7 @@ class PPONetworks:
 
     @property
     def policy_module(self) -> MLPHead:
-        return MLPHead(self.config, self.action_size, self.config.policy_output_scale)
+        return MLPHead(self.config, self.action_size, self.config.policy_output_scale, tuple(self.config.action_bias_init))
 
     @property
     def value_module(self) -> MLPHead:
@@ -143,6 +146,8 @@ def make_ppo_networks(config: NetworkConfig, observation_size: int, action_size:
     """Networks for an env, checking the observation layout first (before any compile)."""
     config.validate()
     require(int(action_size) >= 1, f"env action_size={action_size} must be >= 1")
+    require(len(config.action_bias_init) in (0, int(action_size)),
+            f"network action_bias_init has {len(config.action_bias_init)} values for {action_size} actions")
     require(config.observation_size == int(observation_size),
             f"network expects observations of length {config.observation_size} "
             f"(proprio {config.proprio_dim} + reference {config.ref_dim} + 4 x {config.num_slots} slots) "

@@ -39,6 +39,7 @@ def cmd_train(args) -> int:
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
+    cfg = st.config  # with the derived initial pose bias
     out = Path(args.out) if args.out else run_path("track", "tracker", "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
     config_path = out / "config.json"

@@ -146,7 +146,18 @@ def setup(config: TrackConfig) -> TrackerSetup:
     names = [m.name for m in motions]
     if len(set(names)) != len(names):
         raise InferactError(f"motion names repeat ({names}); give each clip once")
+    config = with_pose_bias(config, motions)
     return TrackerSetup(config, motions, clip_layouts(config, motions, objects), objects)
+
+
+def with_pose_bias(config: TrackConfig, motions: list[Motion]) -> TrackConfig:
+    """Start the policy's mean action at the clips' mean pose (see NetworkConfig.action_bias_init)."""
+    from inferact.character import skeleton as sk
+
+    hinges = np.concatenate([m.qpos[:, 7:] for m in motions])
+    bias = np.clip(sk.target_to_action(np.clip(hinges.mean(0), sk.DOF_LOW, sk.DOF_HIGH)), -1.0, 1.0)
+    network = dataclasses.replace(config.ppo.network, action_bias_init=tuple(round(float(b), 6) for b in bias))
+    return dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, network=network))
 
 
 # ---- training ------------------------------------------------------------------------------------
