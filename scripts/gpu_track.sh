@@ -10,7 +10,7 @@ nvidia-smi -L
 RUN=runs/track/tracker/real3/s0
 if [ -f .carry/track_run.tgz ]; then tar xzf .carry/track_run.tgz; fi
 if [ "${2:-}" = bench ]; then
-  python -m inferact bench --envs 8192,16384 --steps 100 --ppo-iterations 4 --out $OUT/bench_h100.json 2>&1 | grep -v -i warp | tee $OUT/bench.log
+  python -m inferact bench --envs 8192,16384 --steps 50 --ppo-iterations 3 --out $OUT/bench_h100.json 2>&1 | grep -v -i warp | tee $OUT/bench.log
 fi
 python -m inferact track train --motion .data/motions/armchair.npy .data/motions/lie_down.npy .data/motions/walk.npy \
   --preset paper --seed 0 --out $RUN --minutes "$MINUTES" --quiet \
