@@ -420,9 +420,10 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
 
 
 def config_to_dict(config: LayoutConfig) -> dict:
-    d = dataclasses.asdict(config)
-    d["ppo"] = config.ppo.to_dict()
-    return json.loads(json.dumps(d, default=list))
+    """A run folder's ``config.json`` content."""
+    from inferact.harness.overrides import config_to_dict as to_dict
+
+    return to_dict(config)
 
 
 def config_from_dict(d: dict) -> LayoutConfig:
@@ -430,16 +431,12 @@ def config_from_dict(d: dict) -> LayoutConfig:
     from inferact.eval.tracking import EvalConfig
     from inferact.layout.config import FrameValueConfig, GeneratorConfig, PriorConfig
     from inferact.rl.config import PPOConfig
-    from inferact.sim.config import EnvConfig
-    from inferact.sim.reward import RewardWeights
+    from inferact.sim.config import env_config_from_dict
 
     d = dict(d)
-    env = dict(d.pop("env"))
-    env["reward"] = RewardWeights(**env.get("reward", {}))
-    for k in ("object_contact_geoms", "floor_contact_geoms"):
-        env[k] = tuple(env[k])
+    env = env_config_from_dict(d.pop("env"))
     g, f = dict(d.pop("generator")), dict(d.pop("frame_value"))
     g["hidden_sizes"], f["hidden_sizes"] = tuple(g["hidden_sizes"]), tuple(f["hidden_sizes"])
     return LayoutConfig(**{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d.pop("ppo")),
                            "eval": EvalConfig(**d.pop("eval")), "prior": PriorConfig(**d.pop("prior"))},
-                        env=EnvConfig(**env), generator=GeneratorConfig(**g), frame_value=FrameValueConfig(**f))
+                        env=env, generator=GeneratorConfig(**g), frame_value=FrameValueConfig(**f))

@@ -314,21 +314,19 @@ def evaluate_run(run_dir: Path, eval_config: EvalConfig | None = None) -> tuple[
 
 
 def config_to_dict(config: TrackConfig) -> dict:
-    d = dataclasses.asdict(config)
-    d["ppo"] = config.ppo.to_dict()
-    return json.loads(json.dumps(d, default=list))
+    """A run folder's ``config.json`` content."""
+    from inferact.harness.overrides import config_to_dict as to_dict
+
+    return to_dict(config)
 
 
 def config_from_dict(d: dict) -> TrackConfig:
     """Inverse of :func:`config_to_dict` (a run folder's ``config.json``)."""
-    from inferact.sim.reward import RewardWeights
+    from inferact.sim.config import env_config_from_dict
 
     d = dict(d)
-    env = dict(d.pop("env"))
-    env["reward"] = RewardWeights(**env.get("reward", {}))
-    for k in ("object_contact_geoms", "floor_contact_geoms"):
-        env[k] = tuple(env[k])
+    env = env_config_from_dict(d.pop("env"))
     return TrackConfig(
         **{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d["ppo"]), "eval": EvalConfig(**d["eval"])},
-        env=EnvConfig(**env),
+        env=env,
     )

@@ -87,3 +87,12 @@ class EnvConfig:
         if unknown:
             raise InferactError(f"unknown env config key(s) {unknown}; valid keys: {sorted(names)}")
         return dataclasses.replace(self, **changes)
+
+
+def env_config_from_dict(values: dict) -> EnvConfig:
+    """Inverse of ``dataclasses.asdict(EnvConfig)`` as stored in a run folder's ``config.json``."""
+    env = dict(values)
+    env["reward"] = RewardWeights(**env.get("reward", {}))
+    for key in ("object_contact_geoms", "floor_contact_geoms"):
+        env[key] = tuple(env[key])
+    return EnvConfig(**env)
