@@ -154,6 +154,12 @@ def test_lie_is_physically_plausible(height, seed):
     local = _box_local(trunk, obj)
     w, d, _ = obj.size
     assert np.all(np.abs(local[..., 0]) < w / 2 - 0.1) and np.all(np.abs(local[..., 1]) < d / 2 - 0.1)
+    # the whole lying body (arms and feet too) lies on the top, centred on it both ways
+    pts, radii, _ = pc.geom_samples(m.qpos[m.num_frames // 2][None])
+    body = _box_local(pts[0], obj)
+    lo, hi = (body - radii[:, None]).min(0), (body + radii[:, None]).max(0)
+    assert np.all(lo > -np.array([w, d]) / 2) and np.all(hi < np.array([w, d]) / 2), (lo, hi)
+    np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=0.01)
     axis = local[:, 2] - local[:, 0]  # pelvis -> head
     assert np.all(np.abs(axis[:, 0]) / np.linalg.norm(axis, axis=1) > 0.99)
     # standing and lowering: balanced over both planted feet

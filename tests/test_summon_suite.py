@@ -20,7 +20,7 @@ def objects():
     return list(builtin_objects())
 
 
-@pytest.mark.parametrize("kind,height,seed", [("sit", 0.45, 0), ("lie", 0.2, 0)])
+@pytest.mark.parametrize("kind,height,seed", [("sit", 0.45, 0), ("lie", 0.2, 0), ("lie", 0.45, 1)])
 def test_placement_within_tolerance_on_procedural(objects, kind, height, seed):
     motion = synthesize(kind, height, seed=seed)
     result = run_summon(motion, objects, category=motion.layout[0].category)

@@ -37,8 +37,11 @@ class ContactConfig:
     a little lower than the pelvis sphere's bottom)."""
     voxel: float = 0.05
     """Voxel edge (metres) for downsampling the pooled contact points (one mean point per voxel)."""
-    dbscan_eps: float = 0.25
-    """DBSCAN neighbourhood radius (metres); clusters further apart than this are separate objects."""
+    dbscan_eps: float = 0.3
+    """DBSCAN neighbourhood radius (metres); clusters further apart than this are separate objects.
+    A lying humanoid's hip ends of the thighs hover above the band (its pelvis sphere carries the
+    hips), leaving a 0.2-0.25 m hole in a bed's contact cloud between buttocks and knees; 0.25 split
+    one bed into two or three instances on some procedural lies, 0.3 keeps it whole."""
     dbscan_min_samples: int = 3
     """DBSCAN core-point threshold (downsampled points)."""
     min_cluster_points: int = 5

@@ -70,10 +70,12 @@ class PlacementConfig:
     heading_tolerance_deg: float = 60.0
     """For objects with a front, grid yaws whose front is more than this from the sitter's
     heading are skipped (180: no heading prior, as published)."""
-    object_points: int = 1024
+    object_points: int = 2048
     """Surface points sampled per object (the same count for every object so candidates batch).
     A sparser sample for the grid stage was tried and picks wrong basins: snug objects need the
-    contact loss at full density to rank nearby poses."""
+    contact loss at full density to rank nearby poses. At 1024 a daybed's points lie ~9 cm apart
+    and a lying arm (8 cm thick) could sit inside its backrest at no penetration cost (placements
+    0.17-0.24 m off on procedural lies); 2048 (~6 cm) closes that gap, 4096 costs 2-4x the time."""
 
 
 @dataclass(frozen=True)

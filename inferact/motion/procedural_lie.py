@@ -19,11 +19,11 @@ from inferact.motion import ik
 from inferact.motion import procedural_sit as sit
 from inferact.motion.ik import DOF
 from inferact.motion.motion import GroundTruthObject
+from inferact.motion.procedural_checks import geom_samples
 
 BED_SIZE = (2.0, 0.9)  # long axis (object x) and width (object y), metres
 WAIST_GAP = 0.008  # the upper-waist sphere, between pelvis and chest, sags less than this short of the top
-SLIDE_IN = 0.30  # the pelvis slides this much further onto the bed while lying back
-BODY_AHEAD = 0.075  # body centre (head top .. heels) this far towards the feet from the pelvis centre
+SLIDE_IN = 0.30  # first guess of the slide onto the bed while lying back (then sized to centre the body)
 TURN = np.pi / 2  # yaw turn while lying back: feet end towards heading +y
 
 # lying legs: absolute thigh pitch, knee flexion, ankle_y (almost straight, heels resting)
@@ -63,6 +63,13 @@ def lying_trunk() -> tuple[float, float, float]:
     return float(p), float(t), float(h - t)
 
 
+def body_extent(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """xy bounds (lo, hi) of every collision geom of one pose ``q`` (35,), sample spheres' radii included."""
+    pts, radii, _ = geom_samples(q[None])
+    xy = pts[0, :, :2]
+    return (xy - radii[:, None]).min(0), (xy + radii[:, None]).max(0)
+
+
 def _rotate_yaw(qpos: np.ndarray, yaw: np.ndarray, pivot_xy: np.ndarray) -> np.ndarray:
     """Turn each frame's whole body by yaw[t] about the vertical line through pivot_xy[t]."""
     c, s = np.cos(yaw), np.sin(yaw)
@@ -81,12 +88,15 @@ def lie_motion(height: float, rng: np.random.Generator, fps: float):
     ankle_x = sit.seated_ankle_offset(h) + rng.uniform(-0.02, 0.02)
     stand_hip_z = ik.ANKLE_HEIGHT + ik.THIGH + ik.SHIN - sit.STAND_KNEE_DROP
     stand_centre = np.array([ankle_x + 0.01, 0.0, stand_hip_z + ik.PELVIS_SPHERE_Z])
-    seat_centre = np.array([0.0, 0.0, h + sk.PELVIS_RADIUS + sit.SEAT_CLEARANCE])
+    perch_centre = np.array([0.0, 0.0, h + sk.PELVIS_RADIUS + sit.SEAT_CLEARANCE])
+    shift = sit.seat_shift(h)
+    seat_centre = perch_centre - [shift, 0.0, 0.0]
     base_seated = sit.SEATED_PELVIS_PITCH - sit.PELVIS_SHARE * sit.SEATED_TORSO_PITCH
-    seated_pitch = base_seated + sit.PELVIS_SHARE * sit.SEATED_TORSO_PITCH
+    base_back = float(np.interp(h, sit.SEATED_KEY_HEIGHTS, sit.BACK_PITCH_KEYS)) - sit.PELVIS_SHARE * sit.SEATED_TORSO_PITCH
     lie_pitch, lie_torso, lie_neck = lying_trunk()
 
-    # first half timeline (s): stand, lower, sit, lift legs, turn and lie back, half the still phase
+    # first half timeline (s): stand, lower onto the edge, slide back onto the bed while settling,
+    # lift legs, turn and lie back, half the still phase
     t_stand = rng.uniform(0.4, 0.6)
     t_down = rng.uniform(1.6, 1.9)
     t_sit = rng.uniform(0.3, 0.5)
@@ -102,13 +112,16 @@ def lie_motion(height: float, rng: np.random.Generator, fps: float):
     n_half = int(round(half * fps))
     t = np.arange(n_half + 1) / fps
 
-    # sit down exactly as the sit generator does (feet planted, CoM over the feet)
-    key_t = [0, t_stand, t_touch, half]
-    centre = ik.keyframe_track(t, key_t, [stand_centre, stand_centre, seat_centre, seat_centre])
-    base = ik.keyframe_track(t, key_t, [0, 0, base_seated, base_seated])
+    # sit down exactly as the sit generator does (feet planted, CoM over the feet, touch down on
+    # the edge, then slide back so the buttocks are on the bed before the legs lift: at high beds
+    # the sloping thighs put the edge right under the touch-down pelvis)
+    key_t = [0, t_stand, t_touch, t_lift0, half]
+    centre = ik.keyframe_track(t, key_t, [stand_centre, stand_centre, perch_centre, seat_centre, seat_centre])
+    base = ik.keyframe_track(t, key_t, [0, 0, base_seated, base_back, base_back])
     arms_abs = ik.keyframe_track(t, [0, t_stand, t_touch - 0.2, t_touch + blend + 0.3, half],
                                  [sit.ARMS_STAND, sit.ARMS_STAND, sit.ARMS_REACH, sit.ARMS_LAP, sit.ARMS_LAP])
-    lean = sit.balance_lean(t, centre, base, ankle_x, arms_abs)
+    perched = ik.keyframe_track(t, key_t, [stand_centre, stand_centre, perch_centre, perch_centre, perch_centre])
+    lean = sit.balance_lean(t, perched, base, ankle_x, arms_abs)
     w = ik.keyframe_track(t, [0, t_touch, t_touch + blend, half], [0, 0, 1, 1])
     lean = (1 - w) * lean + w * sit.SEATED_TORSO_PITCH
     track = sit._track(t, centre, lean, base, ankle_x, arms_abs)
@@ -126,7 +139,7 @@ def lie_motion(height: float, rng: np.random.Generator, fps: float):
     i_sit = int(np.searchsorted(t, t_lift0))
     j = qpos[:, 7:]
     for side in ("right", "left"):
-        seated = np.array([j[i_sit, DOF[f"{side}_hip_y"]] + seated_pitch, j[i_sit, DOF[f"{side}_knee"]], j[i_sit, DOF[f"{side}_ankle_y"]]])
+        seated = np.array([j[i_sit, DOF[f"{side}_hip_y"]] + track.pelvis_pitch[i_sit], j[i_sit, DOF[f"{side}_knee"]], j[i_sit, DOF[f"{side}_ankle_y"]]])
         tuck = seated + np.array([-0.55, 0.0, 0.15])
         raised = np.array([-1.9, 0.45, 0.3])
         legs = ik.keyframe_track(t, [0, t_lift0, t_turn0, t_turn0 + 0.55 * t_turn, t_flat, half],
@@ -141,23 +154,35 @@ def lie_motion(height: float, rng: np.random.Generator, fps: float):
     arms_rel = ik.keyframe_track(t, [0, t_lift0, t_turn0 + 0.4 * t_turn, t_flat, half], [lap_rel, lap_rel, lap_rel, ARMS_LIE_REL, ARMS_LIE_REL])
     j[i_sit:, arm_idx] = arms_rel[i_sit:]
 
+    # the bed's side edge: where the seated thighs would start to sink (as for a seat); the
+    # sitting frames come before the slide, so the edge is known before the slide is sized
+    sit_frames = qpos[: i_sit : 2]
+    front = sit.seat_front_edge(sit_frames, h, BED_SIZE[0], BED_SIZE[1])
+
     # slide in from the edge and turn about the pelvis centre, once the thighs are lifted off the
-    # edge (turning earlier sweeps them through the bed's corner)
-    slide = ik.keyframe_track(t, back_t, [0.0, 0.0, SLIDE_IN, SLIDE_IN])
-    yaw = ik.keyframe_track(t, [0, t_turn0 - 0.1 * t_turn, t_flat - 0.1 * t_turn, half], [0.0, 0.0, TURN, TURN])
-    pivot = centre[:, :2].copy()
-    pivot[:, 0] -= slide
-    qpos[:, 0] -= slide
-    qpos = _rotate_yaw(qpos, yaw, pivot)
+    # edge (turning earlier sweeps them through the bed's corner); the slide is sized so that the
+    # lying body ends centred across the bed (a fixed slide left it hanging over the side at high
+    # beds); the correction to the first guess runs in the second half of the turn, once the thighs
+    # are clear of the edge (during the first half it drags them through it)
+    def slid(extra: float) -> np.ndarray:
+        slide = ik.keyframe_track(t, back_t, [0.0, 0.0, SLIDE_IN - shift, SLIDE_IN - shift])
+        slide = slide + ik.keyframe_track(t, [0, t_turn0 + 0.5 * t_turn, t_flat, half], [0.0, 0.0, extra, extra])
+        yaw = ik.keyframe_track(t, [0, t_turn0 - 0.1 * t_turn, t_flat - 0.1 * t_turn, half], [0.0, 0.0, TURN, TURN])
+        pivot = centre[:, :2].copy()
+        pivot[:, 0] -= slide
+        moved = qpos.copy()
+        moved[:, 0] -= slide
+        return _rotate_yaw(moved, yaw, pivot)
+
+    lo, hi = body_extent(slid(0.0)[-1])
+    qpos = slid((lo[0] + hi[0]) / 2 - (front - BED_SIZE[1] / 2))
+    lo, hi = body_extent(qpos[-1])
 
     full = np.concatenate([qpos, qpos[-2::-1]])
     T = len(full)
     time = np.arange(T) / fps
     contact = (time >= t_touch - 0.5 / fps) & (time <= 2 * half - t_touch + 0.5 / fps)
 
-    # the bed: its side edge where the seated thighs would start to sink (as for a seat),
-    # its length centred on the lying body
-    sit_frames = qpos[: i_sit : 2]
-    front = sit.seat_front_edge(sit_frames, h, BED_SIZE[0], BED_SIZE[1])
-    bed = GroundTruthObject("bed", h, front - BED_SIZE[1] / 2, BODY_AHEAD, -np.pi / 2, (BED_SIZE[0], BED_SIZE[1], h))
+    # the bed: its length centred on the lying body (head top to heels)
+    bed = GroundTruthObject("bed", h, front - BED_SIZE[1] / 2, (lo[1] + hi[1]) / 2, -np.pi / 2, (BED_SIZE[0], BED_SIZE[1], h))
     return full, contact, bed
