@@ -84,3 +84,26 @@ def test_cli_errors(tmp_path):
     assert main(["baseline", "summon-physics", "--motion", str(tmp_path / "nope.npz"), "--out", str(tmp_path / "r")]) == 2
     assert main(["baseline", "summon-physics", "--motion", "proc:sit:0.45", "--layout", str(tmp_path / "nope"), "--out", str(tmp_path / "r")]) == 2
     assert main(["baseline", "summon-suite", "--motions", str(tmp_path / "nope"), "--out", str(tmp_path / "s")]) == 2
+
+
+def test_summon_report_merges_and_counts(tmp_path):
+    from argparse import Namespace
+
+    from baselines.summon.suite import report_command
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d, recs in ((a, [("sit_h0.45_s0", 0.05), ("sit_h0.45_s1", 0.2)]), (b, [("armchair", None)])):
+        d.mkdir()
+        d.joinpath("summary.json").write_text(json.dumps([
+            {"motion": m, "method": "summon", "object": "chair_dining", "placement_error": e, "yaw_error_deg": 3.0,
+             "non_collision": 0.99, "success": True} for m, e in recs]))
+    report_command(Namespace(summaries=[str(a), str(b / "summary.json")], out=str(tmp_path / "out"), tolerance=0.15))
+    merged = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert [r["motion"] for r in merged] == ["sit_h0.45_s0", "sit_h0.45_s1", "armchair"]
+    assert merged[0]["source"] == str(a)
+    table = (tmp_path / "out" / "summary.md").read_text()
+    assert "| armchair | summon | chair_dining | – |" in table
+    assert "- sit: 1 of 2 within 0.15 m (error 0.050 to 0.200 m, median 0.125)" in table
+    (tmp_path / "bad.json").write_text("{")
+    with pytest.raises(InferactError, match="not valid JSON"):
+        report_command(Namespace(summaries=[str(tmp_path / "bad.json")], out=str(tmp_path / "o2"), tolerance=0.15))

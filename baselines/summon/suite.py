@@ -118,6 +118,11 @@ def register(sub) -> None:
     p.add_argument("--fps", type=float, default=30.0)
     p.add_argument("--out", required=True, help="folder for summary.json")
     p.set_defaults(func=run_suite_command)
+    r = sub.add_parser("summon-report", help="merge summon-suite summaries into one summary.json and a markdown table")
+    r.add_argument("summaries", nargs="+", help="summary.json files (or their folders) written by summon-suite / summon-physics")
+    r.add_argument("--out", required=True, help="folder for the merged summary.json and summary.md")
+    r.add_argument("--tolerance", type=float, default=0.15, help="placement error (m) counted as a pass in the table (default 0.15)")
+    r.set_defaults(func=report_command)
 
 
 def run_suite_command(args) -> int:
@@ -126,4 +131,49 @@ def run_suite_command(args) -> int:
         raise InferactError(f"--out {out} is a file; pass a folder")
     records = run_suite(args.motions, out, args.seeds, args.fps, args.objects)
     print(f"wrote {len(records)} records to {out / 'summary.json'}")
+    return 0
+
+
+def _fmt(value, spec: str) -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def report_table(records: list[dict], tolerance: float) -> str:
+    """Markdown: one row per record, then the pass counts of the records with a ground truth."""
+    lines = ["| motion | method | object | placement error (m) | yaw error (°) | non-collision | success |", "|---|---|---|---|---|---|---|"]
+    for r in records:
+        lines.append(
+            f"| {r['motion']} | {r['method']} | {r['object'] or 'none (' + str(r.get('status')) + ')'} | {_fmt(r.get('placement_error'), '.3f')} "
+            f"| {_fmt(r.get('yaw_error_deg'), '.1f')} | {_fmt(r.get('non_collision'), '.3f')} | {_fmt(r.get('success'), '')} |"
+        )
+    known = [r for r in records if r.get("placement_error") is not None]
+    if known:
+        kinds = sorted({r["motion"].split("_")[0] for r in known})
+        lines.append("")
+        for k in kinds:
+            errs = np.array([r["placement_error"] for r in known if r["motion"].split("_")[0] == k])
+            lines.append(f"- {k}: {int((errs < tolerance).sum())} of {len(errs)} within {tolerance} m (error {errs.min():.3f} to {errs.max():.3f} m, median {np.median(errs):.3f})")
+    return "\n".join(lines) + "\n"
+
+
+def report_command(args) -> int:
+    records = []
+    for src in args.summaries:
+        path = Path(src) / "summary.json" if Path(src).is_dir() else Path(src)
+        if not path.is_file():
+            raise InferactError(f"{src}: no summary.json there; run `inferact baseline summon-suite --out DIR` first")
+        try:
+            part = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise InferactError(f"{path}: not valid JSON ({exc.msg}); rerun the suite that wrote it") from exc
+        if not isinstance(part, list):
+            raise InferactError(f"{path}: expected a list of records")
+        for rec in part:
+            rec.setdefault("source", str(path.parent))
+        records.extend(part)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(records, indent=2) + "\n")
+    (out / "summary.md").write_text(report_table(records, args.tolerance))
+    print(f"wrote {len(records)} records to {out / 'summary.json'} and the table to {out / 'summary.md'}")
     return 0

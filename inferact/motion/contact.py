@@ -202,6 +202,9 @@ def estimate_contacts(
     pose = np.where(sit, POSE_SIT, pose).astype(np.int8)
     for b in SIT_BODIES:
         parts[:, b] |= sit & base[:, b]
+    # the pelvis of a seated run may slide on the seat (touch-down, shifting back): the run already
+    # holds it at its seated height with no vertical motion, so it needs no speed test
+    parts[:, _IDX["pelvis"]] |= sit & (low[:, _IDX["pelvis"]] > config.floor_clearance)
     for b in LIE_BODIES:
         parts[:, b] |= lie & base[:, b]
     for b in LIE_LEG_BODIES:
