@@ -77,3 +77,13 @@ def test_motion_that_does_not_fit_is_one_line_error(tmp_path, capsys):
     rc = main(["track", "train", "--motion", str(bad), "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("error:") and err.count("\n") == 1, err
+
+
+def test_cpu_stall_warning_only_for_many_envs_on_cpu(capsys):
+    from inferact.rl.cpu_stall import CPU_SAFE_ENVS, warn_if_cpu_stall_risk
+
+    assert warn_if_cpu_stall_risk(CPU_SAFE_ENVS, "cpu") is None
+    assert warn_if_cpu_stall_risk(4096, "gpu") is None
+    msg = warn_if_cpu_stall_risk(32, "cpu")
+    assert msg and "ppo.num_envs=8" in msg and "\n" not in msg
+    assert msg in capsys.readouterr().err

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 
 VARIANT_NAMES = ("full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels")
 
@@ -36,6 +37,7 @@ def cmd_train(args) -> int:
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
     out = Path(args.out) if args.out else run_path("layout", cfg.variant, "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
     config_path = out / "config.json"

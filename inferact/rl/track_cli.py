@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 
 
 def _identity(config_dict: dict) -> dict:
@@ -39,6 +40,7 @@ def cmd_train(args) -> int:
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
     cfg = st.config  # with the derived initial pose bias
     out = Path(args.out) if args.out else run_path("track", "tracker", "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
