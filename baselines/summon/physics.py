@@ -13,8 +13,8 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from inferact.errors import InferactError
-from inferact.scene.types import CATEGORIES
 from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
+from inferact.scene.types import CATEGORIES
 
 
 def resolve_layout_path(layout: str) -> Path:

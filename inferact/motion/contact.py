@@ -2,7 +2,7 @@
 
 A body counts as supported in a frame when it is
 
-1. near-static (smoothed speed below ``max_speed``),
+1. near-static (smoothed speed below ``max_speed``; a sitting pelvis may slide on the seat),
 2. clearly above the floor (its lowest geom point higher than ``floor_clearance``,
    so the floor cannot be what holds it), and
 3. load-bearing for the pose: pelvis and thighs when sitting; pelvis, torso,
@@ -200,11 +200,12 @@ def estimate_contacts(
     sit = (pose == POSE_SIT) | (perch_frames(motion, config, window_config) & ~lie)
     sit = extend_seated_runs(sit, low[:, _IDX["pelvis"]], motion.fps, config) & ~lie
     pose = np.where(sit, POSE_SIT, pose).astype(np.int8)
-    for b in SIT_BODIES:
-        parts[:, b] |= sit & base[:, b]
     # the pelvis of a seated run may slide on the seat (touch-down, shifting back): the run already
     # holds it at its seated height with no vertical motion, so it needs no speed test
-    parts[:, _IDX["pelvis"]] |= sit & (low[:, _IDX["pelvis"]] > config.floor_clearance)
+    seated = base.copy()
+    seated[:, _IDX["pelvis"]] = low[:, _IDX["pelvis"]] > config.floor_clearance
+    for b in SIT_BODIES:
+        parts[:, b] |= sit & seated[:, b]
     for b in LIE_BODIES:
         parts[:, b] |= lie & base[:, b]
     for b in LIE_LEG_BODIES:

@@ -174,9 +174,10 @@ def lie_motion(height: float, rng: np.random.Generator, fps: float):
         moved[:, 0] -= slide
         return _rotate_yaw(moved, yaw, pivot)
 
+    # the last frame is past every key, so the extra slide only moves it along heading x: its y
+    # bounds hold for the final motion too
     lo, hi = body_extent(slid(0.0)[-1])
     qpos = slid((lo[0] + hi[0]) / 2 - (front - BED_SIZE[1] / 2))
-    lo, hi = body_extent(qpos[-1])
 
     full = np.concatenate([qpos, qpos[-2::-1]])
     T = len(full)
