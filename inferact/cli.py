@@ -2,13 +2,16 @@
 
 Each module in ``COMMAND_MODULES`` exposes ``register(subparsers)``, adding its own
 subcommand group with a ``func(args) -> int`` default. User errors
-(:class:`inferact.errors.InferactError`) print one line and exit with status 2.
+(:class:`inferact.errors.InferactError`, argparse errors, unreadable or unwritable files) print
+one line and exit with status 2; Ctrl-C and SIGTERM end with status 130 after the command has
+recorded the interrupt (see :func:`inferact.harness.run_dir.run_segment`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 from inferact.errors import InferactError
@@ -25,8 +28,20 @@ COMMAND_MODULES = (
 )
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with the project's error format: one ``error: ...`` line naming the fix, exit 2 (no usage block)."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message}; see {self.prog} --help\n")
+
+
+def _sigterm_as_interrupt(signum, frame):
+    # a suite stopping its runs (or a batch system) sends SIGTERM: record it as an interrupt, like Ctrl-C
+    raise KeyboardInterrupt
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="inferact",
         description="Physics-based scene layout generation from human motion (INFERACT reproduction).",
     )
@@ -37,12 +52,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from inferact.harness import quiet_imports
+
+    quiet_imports.install()
     parser = build_parser()
     args = parser.parse_args(argv)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     try:
         return int(args.func(args) or 0)
     except InferactError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except UnicodeDecodeError as exc:  # a binary or non-UTF-8 file where text (JSON) was expected
+        print(f"error: an input file is not UTF-8 text ({exc.reason} at byte {exc.start}); pass the JSON file the command expects",
+              file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`: not an error
         import os
@@ -52,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # e.g. a folder made read-only mid-run: still one line, never a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{exc.strerror or exc}; check the path and its permissions", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -2,11 +2,13 @@
 
 Layout: ``<root>/<suite>/<method>/<motion>/s<seed>/`` holding ``config.json``
 (everything needed to rerun it), ``meta.json`` (command line, git state,
-package versions, device, start/end time) and the run's outputs.
+package versions, device, start/end time, status, and one segment per invocation: see
+:func:`run_segment`) and the run's outputs.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as _dt
 import json
@@ -16,7 +18,7 @@ import subprocess
 import sys
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 from inferact.errors import InferactError
 
@@ -91,11 +93,9 @@ def _jsonable(value: Any) -> Any:
 
 
 def _write_json(path: Path, data: Any) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(_jsonable(data), indent=2, sort_keys=False) + "\n")
-    tmp.replace(path)  # never leave a half-written file behind
-    return path
+    from inferact.harness.atomic import atomic_write_json
+
+    return atomic_write_json(path, _jsonable(data))  # never leave a half-written file behind
 
 
 def write_config(run_dir: str | Path, config: Any) -> Path:
@@ -103,33 +103,108 @@ def write_config(run_dir: str | Path, config: Any) -> Path:
     return _write_json(Path(run_dir) / "config.json", config)
 
 
-def write_meta(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> dict[str, Any]:
-    """Write ``meta.json`` at the start of a run: command line, git state, versions, device, start time.
+# ---- meta.json: provenance, one segment per invocation -----------------------------------------
 
-    ``device`` defaults to JAX's first device (importing JAX); runs that never
-    use JAX (kinematic previews) say so instead of paying for the import.
-    """
-    meta = {
-        "argv": list(sys.argv if argv is None else argv),
-        "git": git_state(),
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "packages": package_versions(),
-        "device": device_string() if device is None else device,
-        "start_time": _now(),
-        "end_time": None,
-        "status": "running",
-    }
-    _write_json(Path(run_dir) / "meta.json", meta)
-    return meta
+STATUSES = ("running", "finished", "interrupted", "failed")
+"""A run's (and a segment's) status: still running, ended normally, ended by Ctrl-C / SIGTERM, ended by an error."""
 
 
-def finish_meta(run_dir: str | Path, status: str = "ok", **extra: Any) -> dict[str, Any]:
-    """Add the end time, a final status and any extra fields (e.g. wall time, outputs) to ``meta.json``."""
+def read_meta(run_dir: str | Path) -> dict[str, Any]:
+    """``meta.json`` of a run folder ({} when there is none or it is unreadable)."""
     path = Path(run_dir) / "meta.json"
-    meta = json.loads(path.read_text()) if path.is_file() else {}
-    meta.update(extra)
-    meta["end_time"] = _now()
-    meta["status"] = status
-    _write_json(path, meta)
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> dict[str, Any]:
+    """Record the start of an invocation in ``meta.json`` and return the meta.
+
+    The first invocation writes the top-level provenance (``argv``, ``git``, versions,
+    ``device``, ``start_time``), which keeps describing the first segment; every invocation
+    (first run and each resume) appends to ``segments`` one ``{start, end, command, commit,
+    dirty, status}``. The top-level ``status`` and ``end_time`` follow the latest segment.
+    ``device`` defaults to JAX's first device (importing JAX); runs that never use JAX
+    (kinematic previews) say so instead of paying for the import.
+    """
+    run_dir = Path(run_dir)
+    command = list(sys.argv if argv is None else argv)
+    git = git_state()
+    meta = read_meta(run_dir)
+    segment = {"start": _now(), "end": None, "command": command, "commit": git["commit"], "dirty": git["dirty"],
+               "status": "running"}
+    if not meta:
+        meta = {
+            "argv": command,
+            "git": git,
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "packages": package_versions(),
+            "device": device_string() if device is None else device,
+            "start_time": segment["start"],
+            "end_time": None,
+            "status": "running",
+            "segments": [],
+        }
+    segments = meta.setdefault("segments", [])
+    if not segments and meta.get("start_time"):  # a meta.json written before segments existed
+        old_git = meta.get("git") or {}
+        segments.append({"start": meta["start_time"], "end": meta.get("end_time"), "command": meta.get("argv"),
+                         "commit": old_git.get("commit"), "dirty": old_git.get("dirty"),
+                         "status": meta.get("status") if meta.get("status") in STATUSES[1:] else "interrupted"})
+    for old in segments:  # a process killed hard (SIGKILL, power) could not record its end
+        if old.get("status") == "running":
+            old["status"] = "interrupted"
+    segments.append(segment)
+    meta["status"], meta["end_time"] = "running", None
+    _write_json(run_dir / "meta.json", meta)
     return meta
+
+
+def end_segment(run_dir: str | Path, status: str, **extra: Any) -> dict[str, Any]:
+    """Close the latest segment with ``status`` (one of :data:`STATUSES` but running) and add ``extra`` top-level fields."""
+    if status not in STATUSES[1:]:
+        raise ValueError(f"segment status must be one of {STATUSES[1:]}, got {status!r}")
+    run_dir = Path(run_dir)
+    meta = read_meta(run_dir)
+    segments = meta.setdefault("segments", [])
+    if not segments:
+        segments.append({"start": meta.get("start_time"), "end": None, "command": meta.get("argv"), "commit": None,
+                         "dirty": None, "status": "running"})
+    now = _now()
+    segments[-1].update(end=now, status=status)
+    meta.update(extra)
+    meta["end_time"], meta["status"] = now, status
+    _write_json(run_dir / "meta.json", meta)
+    return meta
+
+
+@contextlib.contextmanager
+def run_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> Iterator[dict]:
+    """One invocation's segment of ``meta.json``: normal exit -> finished, KeyboardInterrupt -> interrupted, error -> failed.
+
+    Yields a dict; whatever the block puts in it (wall time, outputs) is added to ``meta.json`` at the end.
+    """
+    begin_segment(run_dir, argv, device)
+    extra: dict[str, Any] = {}
+    try:
+        yield extra
+    except KeyboardInterrupt:
+        end_segment(run_dir, "interrupted", **extra)
+        raise
+    except BaseException:
+        end_segment(run_dir, "failed", **extra)
+        raise
+    end_segment(run_dir, "finished", **extra)
+
+
+def write_meta(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> dict[str, Any]:
+    """Start a segment (kept for callers written before :func:`run_segment`; prefer the context manager)."""
+    return begin_segment(run_dir, argv, device)
+
+
+def finish_meta(run_dir: str | Path, status: str = "finished", **extra: Any) -> dict[str, Any]:
+    """End the latest segment (kept for callers written before :func:`run_segment`)."""
+    return end_segment(run_dir, status, **extra)
