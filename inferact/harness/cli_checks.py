@@ -14,10 +14,12 @@ import tempfile
 from pathlib import Path
 from typing import Iterable, Sequence
 
+__all__ = ["FPS_RANGE", "check_fps", "check_int", "check_number", "check_output_file", "check_output_folder",
+           "parse_int_list", "add_force_option"]
+
 from inferact.errors import InferactError
 
-FPS_RANGE = (10.0, 240.0)
-"""Every resampling rate a user can ask for (motion loading, synthesis, SUMMON); memory grows with it."""
+from inferact.motion.resample import FPS_RANGE, check_fps as _check_fps
 
 
 def parse_int_list(text: str | Sequence, name: str, minimum: int = 1) -> list[int]:
@@ -65,11 +67,7 @@ def check_number(value, name: str, low: float | None = None, high: float | None 
 
 def check_fps(value, name: str = "--fps") -> float:
     """A resampling rate within :data:`FPS_RANGE` (an unbounded rate fills memory before it fails)."""
-    lo, hi = FPS_RANGE
-    value = check_number(value, name)
-    if not lo <= value <= hi:
-        raise InferactError(f"{name} {value:g} is outside the supported range [{lo:g}, {hi:g}]; use e.g. 30")
-    return value
+    return _check_fps(value, name)
 
 
 def _existing_ancestor(path: Path) -> Path:

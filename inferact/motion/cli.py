@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from inferact.errors import InferactError
+from inferact.harness.cli_checks import add_force_option, check_fps, check_output_file
 
 
 def _fps(text: str) -> float:
@@ -16,7 +17,11 @@ def _fps(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"fps must be a number, got {text!r}") from None
-    return value  # the range (> 0) is checked by the loader so the error is one InferactError line
+    return value  # the range (FPS_RANGE) is checked by the command so the error is one InferactError line
+
+
+MOTION_HELP = "motion: ASE SkeletonMotion .npy, inferact .npz, or a procedural spec proc:KIND:HEIGHT[:SEED] (e.g. proc:sit:0.45)"
+FPS_HELP = "control rate the clip is resampled to, 10..240 (default 30)"
 
 
 def register(subparsers) -> None:
@@ -33,8 +38,8 @@ def register(subparsers) -> None:
         description="Print frames, fps, duration, root height range, the ground offset applied on loading, "
         "and the detected interaction window(s) (sit / lie / none).",
     )
-    info.add_argument("file", metavar="FILE", help="ASE SkeletonMotion .npy or inferact .npz")
-    info.add_argument("--fps", type=_fps, default=30.0, help="control rate the clip is resampled to (default 30)")
+    info.add_argument("file", metavar="FILE", help=MOTION_HELP)
+    info.add_argument("--fps", type=_fps, default=30.0, help=FPS_HELP)
     info.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     info.set_defaults(func=cmd_info)
 
@@ -44,15 +49,16 @@ def register(subparsers) -> None:
         description="Resample to --fps, ground-correct, crop, estimate contacts and write an .npz with keys "
         "fps, qpos (T,35), qvel (T,34), body_names (15), body_pos (T,15,3), contact (T,).",
     )
-    export.add_argument("file", metavar="FILE", help="ASE SkeletonMotion .npy or inferact .npz")
-    export.add_argument("--out", required=True, metavar="OUT.npz", help="output path")
-    export.add_argument("--fps", type=_fps, default=30.0, help="output frame rate (default 30)")
+    export.add_argument("file", metavar="FILE", help=MOTION_HELP)
+    export.add_argument("--out", required=True, metavar="OUT.npz", help="output file (must end in .npz)")
+    export.add_argument("--fps", type=_fps, default=30.0, help="output frame rate, 10..240 (default 30)")
     export.add_argument("--start", type=float, default=None, metavar="S", help="keep from S seconds")
     export.add_argument("--end", type=float, default=None, metavar="E", help="keep up to E seconds")
     export.add_argument("--crop", choices=("auto",), default=None,
                         help="'auto': keep the first detected sit/lie window (2 s margins)")
     export.add_argument("--clip-ranges", action="store_true",
                         help="clip hinge angles to the joint ranges (default: keep the exact angles and warn)")
+    add_force_option(export, "an existing OUT.npz")
     export.set_defaults(func=cmd_export)
 
     synth = sub.add_parser(
@@ -64,8 +70,9 @@ def register(subparsers) -> None:
     synth.add_argument("kind", choices=("sit", "lie", "vault"), help="interaction to synthesise")
     synth.add_argument("--height", type=float, required=True, metavar="H", help="support height in metres")
     synth.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    synth.add_argument("--fps", type=_fps, default=30.0, help="frame rate (default 30)")
-    synth.add_argument("--out", required=True, metavar="OUT.npz", help="output path")
+    synth.add_argument("--fps", type=_fps, default=30.0, help="frame rate, 10..240 (default 30)")
+    synth.add_argument("--out", required=True, metavar="OUT.npz", help="output file (must end in .npz)")
+    add_force_option(synth, "an existing OUT.npz")
     synth.set_defaults(func=cmd_synth)
 
 
@@ -98,9 +105,10 @@ def motion_summary(motion, report) -> dict:
 
 
 def cmd_info(args) -> int:
-    from inferact.motion.load import load_motion_report
+    from inferact.motion.spec import check_motion_spec, load_motion_spec_report
 
-    motion, report = load_motion_report(args.file, fps=args.fps)
+    check_fps(args.fps)
+    motion, report = load_motion_spec_report(check_motion_spec(args.file, "FILE"), fps=args.fps)
     summary = motion_summary(motion, report)
     if args.json:
         print(json.dumps(summary))
@@ -117,15 +125,26 @@ def cmd_info(args) -> int:
     return 0
 
 
-def cmd_export(args) -> int:
-    from inferact.motion.load import load_motion_report
+def save_npz_atomic(motion, out: str) -> None:
+    """``save_npz`` through a temporary file: an interrupt never leaves a truncated OUT.npz."""
+    from inferact.harness.atomic import atomic_path
     from inferact.motion.motion import save_npz
 
-    motion, report = load_motion_report(
-        args.file, fps=args.fps, start=args.start, end=args.end, crop=args.crop, clip_to_range=args.clip_ranges
+    with atomic_path(out) as tmp:
+        save_npz(motion, tmp)
+
+
+def cmd_export(args) -> int:
+    from inferact.motion.spec import check_motion_spec, load_motion_spec_report
+
+    check_fps(args.fps)
+    check_output_file(args.out, "--out", suffixes=(".npz",), force=args.force)  # np.savez would append .npz silently
+    motion, report = load_motion_spec_report(
+        check_motion_spec(args.file, "FILE"), fps=args.fps, start=args.start, end=args.end, crop=args.crop,
+        clip_to_range=args.clip_ranges
     )
     _warn(report)
-    save_npz(motion, args.out)
+    save_npz_atomic(motion, args.out)
     crop = f", cropped to {report.crop[0]:.2f} .. {report.crop[1]:.2f} s" if report.crop else ""
     print(f"wrote {args.out}: {motion.num_frames} frames at {motion.fps:g} fps ({motion.duration:.2f} s{crop}), "
           f"ground offset {report.ground_offset:+.3f} m, {int(np.count_nonzero(motion.contact))} contact frames")
@@ -133,16 +152,16 @@ def cmd_export(args) -> int:
 
 
 def cmd_synth(args) -> int:
-    from inferact.motion.motion import save_npz
-
-    if not (np.isfinite(args.fps) and args.fps > 0):
-        raise InferactError(f"--fps must be > 0, got {args.fps:g}")
+    check_fps(args.fps)
     if not (np.isfinite(args.height) and args.height > 0):
         raise InferactError(f"--height must be a positive number of metres, got {args.height:g}")
+    if args.seed < 0:
+        raise InferactError(f"--seed must be >= 0, got {args.seed}")
+    check_output_file(args.out, "--out", suffixes=(".npz",), force=args.force)
     from inferact.motion.procedural import synthesize  # written by the procedural-motion module; imported lazily
 
     motion = synthesize(args.kind, args.height, seed=args.seed, fps=args.fps)
-    save_npz(motion, args.out)
+    save_npz_atomic(motion, args.out)
     print(f"wrote {args.out}: {args.kind} motion, {motion.num_frames} frames at {motion.fps:g} fps ({motion.duration:.2f} s)")
     print("ground-truth layout:")
     for o in motion.layout:

@@ -33,7 +33,7 @@ from inferact.motion.contact import estimate_contacts
 from inferact.motion.crop import Window, crop_auto, crop_time, interaction_windows
 from inferact.motion.derive import motion_from_qpos
 from inferact.motion.motion import GroundTruthObject, Motion
-from inferact.motion.resample import lerp_frames, resample_qpos, sample_times, slerp_frames
+from inferact.motion.resample import check_fps, lerp_frames, resample_qpos, sample_times, slerp_frames
 
 MIN_DURATION_S = 1.0
 NPZ_REQUIRED = ("fps", "qpos", "qvel", "body_names", "body_pos", "contact")
@@ -89,13 +89,7 @@ def lowest_foot_point(qpos: np.ndarray) -> float:
 
 
 def _check_fps(fps: float) -> float:
-    try:
-        fps = float(fps)
-    except (TypeError, ValueError):
-        raise InferactError(f"fps must be a number > 0, got {fps!r}") from None
-    if not (np.isfinite(fps) and fps > 0):
-        raise InferactError(f"fps must be > 0, got {fps:g}")
-    return fps
+    return check_fps(fps)  # bounded: an unbounded rate fills memory before anything fails
 
 
 def load_ase(path: str | Path, fps: float = 30.0, clip_to_range: bool = False) -> tuple[Motion, LoadReport]:

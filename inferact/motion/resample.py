@@ -7,13 +7,36 @@ import numpy as np
 from inferact.errors import InferactError
 from inferact.motion import rotations as rot
 
+FPS_RANGE = (10.0, 240.0)
+"""Resampling rates a user may ask for (motion loading, synthesis, SUMMON): memory grows with the rate."""
+MAX_FRAMES = 1_000_000
+"""Most frames a resampled clip may have (9 h at 30 fps); checked before anything is allocated."""
+
+
+def check_fps(fps, name: str = "fps") -> float:
+    """A resampling rate within :data:`FPS_RANGE`, as a float."""
+    lo, hi = FPS_RANGE
+    try:
+        fps = float(fps)
+    except (TypeError, ValueError):
+        raise InferactError(f"{name} must be a number, got {fps!r}; use e.g. 30") from None
+    if not (np.isfinite(fps) and lo <= fps <= hi):
+        raise InferactError(f"{name} {fps:g} is outside the supported range [{lo:g}, {hi:g}]; use e.g. 30")
+    return fps
+
 
 def sample_times(num_frames: int, src_fps: float, fps: float) -> np.ndarray:
     """Times (s) of the output frames: 0, 1/fps, ... up to the last source frame (inclusive when it falls on the grid)."""
     if not (np.isfinite(fps) and fps > 0):
         raise InferactError(f"fps must be > 0, got {fps}")
+    if not (np.isfinite(src_fps) and src_fps > 0):
+        raise InferactError(f"the clip's own fps must be > 0, got {src_fps}; the file is corrupt")
     duration = (num_frames - 1) / src_fps
-    count = int(np.floor(duration * fps + 1e-6)) + 1
+    frames = np.floor(duration * fps + 1e-6) + 1
+    if not frames <= MAX_FRAMES:
+        raise InferactError(f"resampling {num_frames} frames at {src_fps:g} fps to {fps:g} fps gives {frames:.3g} frames "
+                            f"(more than {MAX_FRAMES}); the clip's fps is wrong or the clip is too long, crop it first")
+    count = int(frames)
     return np.arange(count) / fps
 
 

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.harness.atomic import atomic_path
+from inferact.harness.cli_checks import add_force_option, check_output_file
 from inferact.scene.catalogue import get_object, load_objects, save_object_json, spec_to_dict
 from inferact.scene.types import CATEGORIES, MAX_BOXES, ObjectSpec
 
@@ -43,8 +46,11 @@ def register(subparsers) -> None:
     imp.add_argument("--max-boxes", type=int, default=MAX_BOXES, help=f"box budget, 1..{MAX_BOXES} (default {MAX_BOXES})")
     imp.add_argument("--fill", choices=("auto", "solid", "heightfield"), default="auto",
                      help="what counts as the mesh's solid for the IoU target (default auto)")
+    imp.add_argument("--up", choices=("auto", "z", "y"), default="auto",
+                     help="the file's up axis; auto: GLB y-up, URDF z-up, OBJ z-up unless only y-up fits (default auto)")
     imp.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     imp.add_argument("--out", default=None, metavar="FILE.json", help="write the proxy object as JSON")
+    add_force_option(imp, "an existing FILE.json")
     imp.set_defaults(func=cmd_import)
 
 
@@ -83,9 +89,12 @@ def cmd_show(args) -> int:
 def cmd_import(args) -> int:
     from inferact.scene.mesh_import import import_mesh
 
-    if args.out is not None and not Path(args.out).suffix.lower() == ".json":
-        raise InferactError(f"--out {args.out} must end in .json")
-    result = import_mesh(args.path, category=args.category, name=args.name, max_boxes=args.max_boxes, fill=args.fill)
+    if args.out is not None:
+        check_output_file(args.out, "--out", suffixes=(".json",), force=args.force)
+    result = import_mesh(args.path, category=args.category, name=args.name, max_boxes=args.max_boxes, fill=args.fill,
+                         up_axis=args.up)
+    for line in result.warnings:
+        print(f"warning: {line}", file=sys.stderr)
     spec = result.spec
     summary = {
         "name": spec.name,
@@ -96,12 +105,14 @@ def cmd_import(args) -> int:
         "fill": result.fill,
         "boxes": result.n_boxes,
         "size": object_row(0, spec)["size"],
+        "up_axis": result.up_axis,
+        "warnings": list(result.warnings),
     }
     if args.out is not None:
         out = Path(args.out)
         try:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            save_object_json(spec, out, mesh=str(Path(args.path).resolve()), mesh_transform=result.transform)
+            with atomic_path(out) as tmp:
+                save_object_json(spec, tmp, mesh=str(Path(args.path).resolve()), mesh_transform=result.transform)
         except OSError as exc:
             raise InferactError(f"cannot write {out}: {exc.strerror}; check the folder") from None
         summary["out"] = str(out)

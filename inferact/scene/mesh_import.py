@@ -30,6 +30,12 @@ SUPPORT_MAX_HEIGHT = 1.0
 """Rays for the support height start here: seats, mattresses and table tops lie below."""
 AUTO_FILL_MIN_IOU = 0.65
 """With ``fill="auto"``, a proxy below this IoU against the faithful fill is refitted against the height-field fill."""
+POOR_FIT_IOU = 0.5
+"""A proxy whose volume IoU is below this is reported as a poor fit (and, for ``up_axis="auto"``, the other axis is tried)."""
+SUPPORT_MISMATCH_M = 0.05
+"""A proxy whose support height differs from the mesh's by more than this is reported as a poor fit."""
+Y_UP_TO_Z_UP = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+"""(x, y, z) -> (-x, z, y): y-up becomes z-up and the glTF front (+z) faces +y."""
 _FIT_CELLS = 24
 """The greedy box search runs on a grid of at most this many cells per axis."""
 
@@ -52,6 +58,10 @@ class ImportResult:
     """Edge of the voxels used for IoU (metres)."""
     fill: str = "solid"
     """Which solid the IoU refers to: "solid" (closed outlines filled) or "heightfield" (also filled down to the floor)."""
+    up_axis: str = "z"
+    """The source file's up axis as used ("z" or "y")."""
+    warnings: tuple[str, ...] = ()
+    """Problems worth a line: a guessed up axis, a poor proxy fit."""
 
     @property
     def n_boxes(self) -> int:
@@ -240,8 +250,7 @@ def load_source_mesh(path: str | Path, up_axis: str = "auto"):
         mesh = _load_trimesh(path)
     if up_axis == "y" or (up_axis == "auto" and suffix == ".glb"):
         # (x, y, z) -> (-x, z, y): y-up becomes z-up and the glTF front (+z) faces +y.
-        rot = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
-        mesh = trimesh.Trimesh(np.asarray(mesh.vertices) @ rot.T, np.asarray(mesh.faces), process=False)
+        mesh = trimesh.Trimesh(np.asarray(mesh.vertices) @ Y_UP_TO_Z_UP.T, np.asarray(mesh.faces), process=False)
     return mesh
 
 
@@ -518,6 +527,28 @@ def fit_boxes(grid: VoxelGrid, max_boxes: int = MAX_BOXES) -> list[list[int]]:
     return boxes
 
 
+def _inside(a: Box, b: Box, tol: float = 1e-6) -> bool:
+    ca, ha, cb, hb = (np.asarray(v) for v in (a.center, a.half_size, b.center, b.half_size))
+    return bool(np.all(ca - ha >= cb - hb - tol) and np.all(ca + ha <= cb + hb + tol))
+
+
+def drop_redundant_boxes(boxes: list[Box], grid: VoxelGrid) -> list[Box]:
+    """Drop boxes that add nothing: lying inside another box, or whose removal does not lower the voxel IoU.
+
+    Small boxes the greedy fit adds to catch voxels overhanging the surface end up inside the
+    main box once clipped to the mesh's bounds (a cube would otherwise come out as 4 boxes).
+    """
+    kept = list(boxes)
+    for b in reversed(list(boxes)):
+        if len(kept) < 2:
+            break
+        rest = [k for k in kept if k is not b]
+        if any(_inside(b, k) for k in rest) or \
+                voxel_iou(grid.occupied, boxes_occupancy(tuple(rest), grid)) >= voxel_iou(grid.occupied, boxes_occupancy(tuple(kept), grid)) - 1e-12:
+            kept = rest
+    return kept
+
+
 def _index_box_to_box(b: list[int], grid: VoxelGrid) -> Box:
     lo = grid.origin + grid.pitch * np.array(b[0::2], dtype=np.float64)
     hi = grid.origin + grid.pitch * np.array(b[1::2], dtype=np.float64)
@@ -583,6 +614,18 @@ def _back_is_at_plus_y(verts: np.ndarray, support: float) -> bool:
     return np.count_nonzero(above[:, 1] > mid) > 0.6 * len(above)
 
 
+def fit_problems(result: ImportResult) -> list[str]:
+    """Why a proxy fits its mesh poorly ([] when it fits): a low IoU, or support heights that disagree."""
+    problems = []
+    if result.iou < POOR_FIT_IOU:
+        problems.append(f"volume IoU {result.iou:.2f} is below {POOR_FIT_IOU}")
+    gap = abs(result.support_height_mesh - result.support_height_proxy)
+    if gap > SUPPORT_MISMATCH_M:
+        problems.append(f"support height {result.support_height_mesh:.3f} m on the mesh vs {result.support_height_proxy:.3f} m "
+                        f"on the boxes (more than {SUPPORT_MISMATCH_M * 100:.0f} cm apart)")
+    return problems
+
+
 def import_mesh(
     path: str | Path,
     category: str | None = None,
@@ -593,6 +636,39 @@ def import_mesh(
     fill: str = "auto",
 ) -> ImportResult:
     """Turn an OBJ / GLB / URDF into a catalogue object with a box proxy; see the module docstring.
+
+    ``up_axis="auto"``: GLB is y-up (glTF), URDF z-up; an OBJ (no convention: 3D-FUTURE ships
+    y-up ones) is read z-up, and when that proxy fits poorly (:func:`fit_problems`) but the
+    y-up reading fits, y-up is used. A poor final fit is reported in ``warnings``.
+    """
+    import dataclasses
+
+    result = _import_oriented(path, category, name, max_boxes, pitch, up_axis, fill)
+    warnings: list[str] = []
+    if up_axis == "auto" and Path(path).suffix.lower() == ".obj" and fit_problems(result):
+        other = _import_oriented(path, category, name, max_boxes, pitch, "y", fill)
+        if not fit_problems(other):
+            warnings.append(f"{Path(path).name} looks y-up (read z-up: {'; '.join(fit_problems(result))}); "
+                            "imported it y-up, pass --up z to override")
+            result = other
+    problems = fit_problems(result)
+    if problems:
+        hint = " or --up y / --up z" if up_axis == "auto" else ""
+        warnings.append(f"the box proxy of {Path(path).name} fits poorly ({'; '.join(problems)}); check the mesh's units and "
+                        f"up axis{hint}, or raise --max-boxes")
+    return dataclasses.replace(result, warnings=tuple(warnings))
+
+
+def _import_oriented(
+    path: str | Path,
+    category: str | None,
+    name: str | None,
+    max_boxes: int,
+    pitch: float,
+    up_axis: str,
+    fill: str,
+) -> ImportResult:
+    """:func:`import_mesh` with the up axis taken as given ("auto": the file type's convention).
 
     ``fill`` picks what "solid" means for the IoU target: "solid" fills closed outlines
     only (faithful: thin legs stay thin); "heightfield" also fills every column under
@@ -663,6 +739,7 @@ def import_mesh(
             grid = VoxelGrid(heightfield_fill(grid.occupied), grid.origin, grid.pitch)
         boxes = clip_boxes([_index_box_to_box(b, grid) for b in fit_boxes(grid, max_boxes)], mesh_lo, mesh_hi)
         boxes = snap_support(boxes, rays, support_mesh, SUPPORT_MAX_HEIGHT)
+        boxes = drop_redundant_boxes(boxes, grid)
         iou = voxel_iou(grid.occupied, boxes_occupancy(tuple(boxes), grid))
         if iou >= AUTO_FILL_MIN_IOU:
             break
@@ -680,7 +757,13 @@ def import_mesh(
         source=str(path),
         support_center=tuple(float(v) for v in np.median(rays, 0)),
     )
-    return ImportResult(spec, float(support_mesh), float(support_proxy), iou, transform, pitch, used_fill)
+    # the stored transform applies to the file as load_source_mesh(path) reads it ("auto"): fold in the up-axis change
+    is_glb = path.suffix.lower() == ".glb"
+    used_up = "y" if up_axis == "y" or (up_axis == "auto" and is_glb) else "z"
+    change = np.eye(4)
+    if (used_up == "y") != is_glb:
+        change[:3, :3] = Y_UP_TO_Z_UP  # an involution: the same matrix undoes it
+    return ImportResult(spec, float(support_mesh), float(support_proxy), iou, transform @ change, pitch, used_fill, used_up)
 
 
 def _transformed(mesh, transform: np.ndarray):
