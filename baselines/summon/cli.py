@@ -13,19 +13,23 @@ import time
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.harness.cli_checks import add_force_option
 from inferact.scene.types import CATEGORIES
 
 
 def register(subparsers) -> None:
     group = subparsers.add_parser("baseline", help="baselines compared in Table 1 (SUMMON)")
     sub = group.add_subparsers(dest="baseline_command", metavar="BASELINE", required=True)
-    p = sub.add_parser("summon", help="SUMMON's kinematic object placement from contact points")
-    p.add_argument("--motion", required=True, help="motion file (.npy SkeletonMotion or inferact .npz)")
+    p = sub.add_parser("summon", help="SUMMON's kinematic object placement from contact points",
+                       description="Kinematic SUMMON on one motion: contact points from the body, objects placed to support "
+                                   "them without collision; writes layout.json, top_view.png and summon.json (last) to --out.")
+    p.add_argument("--motion", required=True, help="motion file (.npy SkeletonMotion or inferact .npz) or proc:KIND:HEIGHT[:SEED]")
     p.add_argument("--objects", default="builtin", help="candidate objects: builtin or a folder of object JSONs / meshes")
     p.add_argument("--category", choices=CATEGORIES, default=None, help="object class to place (default: try every object)")
-    p.add_argument("--fps", type=float, default=30.0, help="resample the motion to this rate (default 30)")
+    p.add_argument("--fps", type=float, default=30.0, help="resample the motion to this rate, 10..240 (default 30)")
     p.add_argument("--crop", choices=("auto",), default=None, help="crop a .npy clip to its detected sit/lie window")
     p.add_argument("--out", required=True, help="run folder for layout.json, summon.json and top_view.png")
+    add_force_option(p, "a finished result (summon.json) in --out")
     p.set_defaults(func=run_summon_command)
     from baselines.summon import physics, suite
 
@@ -42,17 +46,17 @@ def _commit() -> str | None:
 
 
 def run_summon_command(args) -> int:
-    from inferact.motion.load import load_motion
+    from inferact.harness.atomic import atomic_path, atomic_write_json
+    from inferact.harness.cli_checks import check_fps, check_output_folder
+    from inferact.motion.spec import check_motion_spec, load_motion_spec
     from inferact.scene.catalogue import load_objects
 
-    motion_path = Path(args.motion)
-    if not motion_path.is_file():
-        raise InferactError(f"motion file {motion_path} does not exist; pass a .npy or .npz motion")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InferactError(f"--out {out} is a file; pass a folder")
+    check_fps(args.fps)
+    motion_path = check_motion_spec(args.motion)
+    # summon.json is written last and marks a finished result; a folder without it holds an interrupted one
+    out = check_output_folder(args.out, "--out", outputs=("summon.json",), force=args.force)
     objects = load_objects(args.objects)
-    motion = load_motion(motion_path, fps=args.fps, crop=args.crop)
+    motion = load_motion_spec(motion_path, fps=args.fps, crop=args.crop)
 
     from baselines.summon.body_geometry import motion_body_points
     from baselines.summon.render import render_top_view
@@ -60,16 +64,18 @@ def run_summon_command(args) -> int:
 
     started = time.perf_counter()
     result = run_summon(motion, objects, category=args.category)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "layout.json").write_text(json.dumps(result.layout_json(), indent=2) + "\n")
+    if (out / "summon.json").exists():  # --force: the old result goes first, so a failure below can't leave it looking current
+        (out / "summon.json").unlink()
+    atomic_write_json(out / "layout.json", result.layout_json())
     record = result.to_json() | {"motion_file": str(motion_path), "objects": args.objects, "commit": _commit()}
     record["timings"]["wall_s"] = time.perf_counter() - started
-    (out / "summon.json").write_text(json.dumps(record, indent=2) + "\n")
     body = motion_body_points(motion.qpos)
     title = f"SUMMON on {motion.name}: " + (
         f"{result.clusters[0].object}, non-collision {result.non_collision:.3f}" if result.status == STATUS_OK else "no contact found"
     )
-    render_top_view(out / "top_view.png", body.points, result.contact_points, result.placed(candidate_objects(objects, args.category)), motion, title)
+    with atomic_path(out / "top_view.png") as tmp:
+        render_top_view(tmp, body.points, result.contact_points, result.placed(candidate_objects(objects, args.category)), motion, title)
+    atomic_write_json(out / "summon.json", record)
     if result.status == STATUS_OK:
         for c in result.clusters:
             print(f"cluster {c.cluster}: {c.object} at x={c.x:.3f} y={c.y:.3f} yaw={c.yaw:.3f} (loss {c.loss:.4f})")

@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.harness.cli_checks import add_force_option, check_output_folder
+from inferact.harness.resume import RUN_OUTPUTS
 from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 
 VARIANT_NAMES = ("full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels")
@@ -31,32 +33,31 @@ def build_config(args):
 
 
 def cmd_train(args) -> int:
-    from inferact.harness.run_dir import finish_meta, run_path, write_meta
+    from inferact.harness.atomic import atomic_write_json
+    from inferact.harness.resume import FINISHED, RESUME, training_mode
+    from inferact.harness.run_dir import run_path, run_segment
     from inferact.layout.dual import config_to_dict, setup, train_layout
     from inferact.rl.track_cli import _identity
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
     out = Path(args.out) if args.out else run_path("layout", cfg.variant, "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
-    config_path = out / "config.json"
-    resume = False
-    if config_path.exists():
-        if _identity(json.loads(config_path.read_text())) != _identity(config_dict):
-            raise InferactError(f"{out} holds a run with a different config; pick another --out or delete that folder")
-        summary_path = out / "summary.json"
-        if summary_path.exists() and json.loads(summary_path.read_text()).get("finished"):
-            print(f"already finished: {summary_path}")
-            return 0
-        resume = True  # same config, not finished: continue from the latest checkpoints
-    out.mkdir(parents=True, exist_ok=True)
-    config_path.write_text(json.dumps(config_dict, indent=2))
-    write_meta(out, sys.argv)
+    if args.out:
+        check_output_folder(out, "--out")
+    outputs = RUN_OUTPUTS + ("generator.json", "pseudo_labels.csv", "layout_checkpoints")
+    mode = training_mode(out, config_dict, _identity, resume=args.resume, force=args.force, outputs=outputs)
+    if mode == FINISHED:
+        print(f"already finished: {out / 'summary.json'}")
+        return 0
+    resume = mode == RESUME
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    atomic_write_json(out / "config.json", config_dict)
     print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "
           f"{cfg.ppo.num_iterations} iterations of {cfg.ppo.batch_size} steps" + (" (resuming)" if resume else ""))
-    summary = train_layout(st, out, resume=resume, progress=not args.quiet)
-    finish_meta(out, status="ok" if summary["finished"] else "stopped")
+    with run_segment(out, sys.argv) as meta:
+        summary = train_layout(st, out, resume=resume, progress=not args.quiet)
+        meta["training_finished"] = bool(summary["finished"])
     _print_records(summary["records"])
     print(f"run folder: {out}")
     return 0
@@ -126,15 +127,22 @@ def register(sub) -> None:
     t.add_argument("--variant", default="full", choices=VARIANT_NAMES, help="ablation variant (ablations/variants.py)")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
     t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=int, default=0, help="training seed (and the default run folder's s<seed>)")
     t.add_argument("--out", help="run folder (default runs/layout/<variant>/<motions>/s<seed>)")
-    t.add_argument("--minutes", type=float, help="stop after this many minutes of training in this call (checkpoints; rerun to continue)")
+    t.add_argument("--minutes", type=float,
+                   help="stop after this many minutes of training in this call (checkpoints; rerun to continue); "
+                        "the first call's compile (minutes on a CPU) comes on top")
+    t.add_argument("--resume", action="store_true",
+                   help="continue from the latest checkpoint in --out (an error when there is none; rerunning the same command resumes anyway)")
+    add_force_option(t, "runs: delete the run in --out and start afresh")
     t.add_argument("--set", nargs="*", metavar="KEY=VALUE",
                    help="config overrides by dotted key, e.g. hold_steps=256 prior.alpha=1 ppo.num_envs=4096")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
-    e = s.add_parser("eval", help="evaluate a run's most probable layouts with its latest controller")
-    e.add_argument("run_dir")
+    e = s.add_parser("eval", help="evaluate a run's most probable layouts with its latest controller",
+                     description="Re-evaluate a layout run folder: its generator's most probable layout per clip, tracked "
+                                 "by the controller of its latest checkpoint. Writes nothing.")
+    e.add_argument("run_dir", help="a layout run folder (written by inferact layout train)")
     e.add_argument("--rollouts", type=int, help="perturbed rollouts per clip (default: the run's eval setting)")
-    e.add_argument("--json", action="store_true")
+    e.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     e.set_defaults(func=cmd_eval)

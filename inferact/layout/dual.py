@@ -34,6 +34,7 @@ from flax import struct
 
 from ablations.variants import Variant, get_variant
 from inferact.errors import InferactError
+from inferact.harness.atomic import atomic_write_json
 from inferact.layout import contact_gate as cg
 from inferact.layout import frame_value as fv
 from inferact.layout import generator as gen
@@ -358,6 +359,11 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     if not resume:
         for p in (metrics_path,):
             p.unlink(missing_ok=True)
+    else:  # the iterations after the latest checkpoint are redone: drop their records
+        from inferact.rl.tracker import truncate_metrics
+
+        prior_time["train_seconds"] = truncate_metrics(metrics_path, ckpt.latest_checkpoint(run_dir / "checkpoints"),
+                                                       prior_time["train_seconds"])
     env = st.env()
     loop = DualLoop(st, env)
     S = loop.init_state()
@@ -414,7 +420,7 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     iteration = int(jax.device_get(result.train_state.step))
     save_state(box["S"], iteration)
     train_seconds = prior_time["train_seconds"] + time.perf_counter() - start
-    state_path.write_text(json.dumps({"train_seconds": train_seconds, "iteration": iteration}))
+    atomic_write_json(state_path, {"train_seconds": train_seconds, "iteration": iteration})
     return outputs.write_outputs(st, run_dir, box["S"], result.networks, result.params, iteration, train_seconds,
                                  finished=iteration >= cfg.ppo.num_iterations)
 

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from inferact.harness.atomic import atomic_savefig, atomic_write_json, atomic_write_text
 from inferact.layout import frame_value as fv
 from inferact.layout import generator as gen
 from inferact.scene.types import Layout, Placement, Slot
@@ -92,7 +93,7 @@ def write_pseudo_labels(S, st, path: Path) -> Path:
         for f in range(st.motions[m].num_frames):
             r = start + f
             rows.append(f"{name},{f},{v1[r]:.5f},{v0[r]:.5f},{int(labels[r])},{int(kin[r])}")
-    path.write_text("\n".join(rows) + "\n")
+    atomic_write_text(path, "\n".join(rows) + "\n")
     return path
 
 
@@ -112,7 +113,7 @@ def write_learning_curve(run_dir: Path) -> Path:
                         f"{r['generator_return'][name]:.5f},{r['track_return'][name]:.5f},{r['prior_penalty'][name]:.5f},"
                         f"{r['contact_rate'][name]:.4f},{r['top_object'][name]},{r['top_object_prob'][name]:.4f}")
     path = run_dir / "learning_curve.csv"
-    path.write_text("\n".join(rows) + "\n")
+    atomic_write_text(path, "\n".join(rows) + "\n")
     if windows:
         import matplotlib
 
@@ -128,7 +129,7 @@ def write_learning_curve(run_dir: Path) -> Path:
             a.set_xlabel("controller update"), a.set_ylabel(t), a.grid(alpha=0.3)
         ax[0].legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(run_dir / "learning_curve.png", dpi=110)
+        atomic_savefig(fig, run_dir / "learning_curve.png", dpi=110)
         plt.close(fig)
     return path
 
@@ -180,7 +181,7 @@ def write_outputs(st, run_dir: Path, S, networks, params, iteration: int, train_
 
     distribution = generator_distribution(S, st)
     distribution["iteration"] = iteration
-    (run_dir / "generator.json").write_text(json.dumps(distribution, indent=2))
+    atomic_write_json(run_dir / "generator.json", distribution)
     layouts = most_probable_layouts(distribution)
     (run_dir / "layouts").mkdir(exist_ok=True)
     for name, layout in zip(st.names, layouts):
@@ -192,5 +193,5 @@ def write_outputs(st, run_dir: Path, S, networks, params, iteration: int, train_
     records = summary_records(st, distribution, layouts, report, train_seconds)
     summary = {**records[0], "records": records, "iteration": iteration, "env_steps": iteration * st.config.ppo.batch_size,
                "finished": bool(finished)}
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write_json(run_dir / "summary.json", summary)  # last: its "finished" marks the run as done
     return summary

@@ -17,6 +17,7 @@ import os
 import re
 import shutil
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -114,8 +115,18 @@ def load_checkpoint(path: str | Path, template: Any) -> Any:
     try:
         meta = json.loads((path / "manifest.json").read_text())
         stored = np.load(path / "state.npz", allow_pickle=False)
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:  # e.g. a truncated state.npz
         raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
+    try:
+        return _fill_template(path, meta, stored, template)
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:  # a member cut short or missing
+        if isinstance(exc, InferactError):
+            raise
+        raise InferactError(f"cannot read checkpoint {path} ({type(exc).__name__}: {exc}); it is damaged, delete it or "
+                            "resume from another one") from None
+
+
+def _fill_template(path: Path, meta: dict, stored, template: Any) -> Any:
     entries = {e["key"]: e for e in meta["leaves"]}
     named, treedef = _flatten(template)
     leaves = []

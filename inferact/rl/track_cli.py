@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.harness.cli_checks import add_force_option, check_output_folder
 from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 
 
@@ -35,34 +36,30 @@ def build_config(args) -> "TrackConfig":
 
 
 def cmd_train(args) -> int:
-    from inferact.harness.run_dir import finish_meta, run_path, write_meta
+    from inferact.harness.atomic import atomic_write_json
+    from inferact.harness.resume import FINISHED, RESUME, training_mode
+    from inferact.harness.run_dir import run_path, run_segment
     from inferact.rl.tracker import config_to_dict, setup, train_tracker
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
     cfg = st.config  # with the derived initial pose bias
     out = Path(args.out) if args.out else run_path("track", "tracker", "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
-    config_path = out / "config.json"
-    resume = args.resume
-    if config_path.exists():
-        old = json.loads(config_path.read_text())
-        if _identity(old) != _identity(config_dict):
-            raise InferactError(f"{out} holds a run with a different config; pick another --out or delete that folder")
-        summary_path = out / "summary.json"
-        if summary_path.exists() and json.loads(summary_path.read_text()).get("finished") and not args.resume:
-            print(f"already finished: {summary_path}")
-            return 0
-        resume = True  # same config, not finished: continue from the latest checkpoint
-    out.mkdir(parents=True, exist_ok=True)
-    config_path.write_text(json.dumps(config_dict, indent=2))
-    write_meta(out, sys.argv)
+    if args.out:
+        check_output_folder(out, "--out")
+    mode = training_mode(out, config_dict, _identity, resume=args.resume, force=args.force)
+    if mode == FINISHED:
+        print(f"already finished: {out / 'summary.json'}")
+        return 0
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    atomic_write_json(out / "config.json", config_dict)
     for name, layout in zip(st.names, st.layouts):
         slots = ", ".join(f"{s.object} at ({s.placement.x:.2f}, {s.placement.y:.2f}, yaw {s.placement.yaw:.2f})" for s in layout.slots) or "no object"
         print(f"{name}: {st.motions[st.names.index(name)].num_frames} frames; {slots}")
-    summary = train_tracker(st, out, resume=resume, progress=not args.quiet)
-    finish_meta(out, status="ok" if summary["finished"] else "stopped")
+    with run_segment(out, sys.argv) as meta:
+        summary = train_tracker(st, out, resume=mode == RESUME, progress=not args.quiet)
+        meta["training_finished"] = bool(summary["finished"])
     print(f"tracking score {summary['tracking_score']:.3f}  success {summary['success_rate']:.2f}  "
           f"({summary['env_steps'] / 1e6:.1f}M env steps, {summary['train_minutes']:.1f} min)")
     print(f"run folder: {out}")
@@ -95,15 +92,21 @@ def register(sub) -> None:
     t.add_argument("--layout", default="auto", help="'auto' (the object each motion implies), 'none', or a layout JSON for every clip")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
     t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=int, default=0, help="training seed (and the default run folder's s<seed>)")
     t.add_argument("--out", help="run folder (default runs/track/tracker/<motions>/s<seed>)")
-    t.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
-    t.add_argument("--minutes", type=float, help="stop after this many minutes of training in this call (checkpoints; rerun to continue)")
+    t.add_argument("--resume", action="store_true",
+                   help="continue from the latest checkpoint in --out (an error when there is none; rerunning the same command resumes anyway)")
+    add_force_option(t, "runs: delete the run in --out and start afresh")
+    t.add_argument("--minutes", type=float,
+                   help="stop after this many minutes of training in this call (checkpoints; rerun to continue); "
+                        "the first call's compile (about a minute on a CPU) comes on top")
     t.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted key, e.g. ppo.num_envs=4096 env.solver_iterations=2")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
-    e = s.add_parser("eval", help="evaluate a run's latest checkpoint (tracking score, success)")
-    e.add_argument("run_dir")
-    e.add_argument("--rollouts", type=int, default=16, help="perturbed rollouts per clip")
-    e.add_argument("--json", action="store_true")
+    e = s.add_parser("eval", help="evaluate a run's latest checkpoint (tracking score, success)",
+                     description="Re-evaluate the latest checkpoint of a tracker run folder: tracking score and success "
+                                 "rate per clip over perturbed rollouts. Writes nothing.")
+    e.add_argument("run_dir", help="a tracker run folder (written by inferact track train)")
+    e.add_argument("--rollouts", type=int, default=16, help="perturbed rollouts per clip (default 16)")
+    e.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     e.set_defaults(func=cmd_eval)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from inferact.errors import InferactError
+from inferact.harness.atomic import atomic_savefig, atomic_write_json, atomic_write_text
 from inferact.eval.tracking import EvalConfig, EvalReport, eval_env_config, evaluate
 from inferact.motion.motion import Motion
 from inferact.rl import checkpoint as ckpt
@@ -188,6 +189,9 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
     prior = json.loads(state_path.read_text()) if (resume and state_path.exists()) else {"train_seconds": 0.0}
     if not resume and metrics_path.exists():
         metrics_path.unlink()
+    if resume:
+        prior["train_seconds"] = truncate_metrics(metrics_path, ckpt.latest_checkpoint(run_dir / "checkpoints"),
+                                                  prior["train_seconds"])
     env = st.env()
     eval_env = st.env(eval_env_config(cfg.env, cfg.eval))
     networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
@@ -226,13 +230,31 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
     iteration = int(jax.device_get(result.train_state.step))
     env_steps = iteration * cfg.ppo.batch_size
     train_seconds = prior["train_seconds"] + time.perf_counter() - start
-    state_path.write_text(json.dumps({"train_seconds": train_seconds, "iteration": iteration}))
+    atomic_write_json(state_path, {"train_seconds": train_seconds, "iteration": iteration})
     final = run_eval(env_steps, iteration, result.params)
     summary = make_summary(st, final, train_seconds)
     summary["finished"] = iteration >= cfg.ppo.num_iterations
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     write_learning_curve(run_dir)
+    atomic_write_json(run_dir / "summary.json", summary)  # last: its "finished" marks the run as done
     return summary
+
+
+def truncate_metrics(metrics_path: Path, checkpoint: Path | None, train_seconds: float) -> float:
+    """Drop the metrics logged after ``checkpoint`` (a resumed run redoes those iterations); returns the train time so far.
+
+    Without this, an interrupted run's last iterations would appear twice in metrics.jsonl and
+    the learning curve. The train time is taken from the last record kept (train_state.json
+    is written only at the end of a call).
+    """
+    records = read_jsonl(metrics_path)
+    if not records:
+        return train_seconds
+    step = 0 if checkpoint is None else int(checkpoint.name.split("_")[1])
+    kept = [r for r in records if int(r.get("iteration", 0)) <= step]
+    if len(kept) != len(records):
+        atomic_write_text(metrics_path, "".join(json.dumps(r) + "\n" for r in kept))
+    times = [r["train_seconds"] for r in kept if "train_seconds" in r]
+    return max([train_seconds if checkpoint is not None else 0.0] + times)
 
 
 def make_summary(st: TrackerSetup, final_eval: dict, train_seconds: float) -> dict:
@@ -269,7 +291,7 @@ def write_learning_curve(run_dir: Path) -> Path:
     for r in evals:
         for c in r["clips"]:
             rows.append(f"{r['env_steps']},{r['train_seconds'] / 60:.3f},{c['motion']},{c['tracking_score']:.4f},{c['success_rate']:.4f}")
-    path.write_text("\n".join(rows) + "\n")
+    atomic_write_text(path, "\n".join(rows) + "\n")
     if evals:
         import matplotlib
 
@@ -285,7 +307,7 @@ def write_learning_curve(run_dir: Path) -> Path:
             a.set_xlabel("env steps (M)"), a.set_ylabel(t), a.set_ylim(0, 1.02), a.grid(alpha=0.3)
         ax[0].legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(run_dir / "learning_curve.png", dpi=110)
+        atomic_savefig(fig, run_dir / "learning_curve.png", dpi=110)
         plt.close(fig)
     return path
 
