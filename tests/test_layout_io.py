@@ -23,10 +23,17 @@ def test_round_trip(tmp_path):
     assert data["slots"][1] == {"object": None, "x": 0.0, "y": 0.0, "yaw": 0.0}
 
 
-def test_missing_numbers_default_to_zero_and_ints_are_accepted(tmp_path):
-    layout = load_layout(write(tmp_path, {"slots": [{"object": "sofa", "x": 1}]}))
+def test_missing_yaw_defaults_to_zero_and_ints_are_accepted(tmp_path):
+    layout = load_layout(write(tmp_path, {"slots": [{"object": "sofa", "x": 1, "y": 0}]}))
     assert layout.slots[0] == Slot("sofa", Placement(1.0, 0.0, 0.0))
     assert load_layout(write(tmp_path, {"slots": []})) == Layout(())
+    assert load_layout(write(tmp_path, {"slots": [{"object": None}]})) == Layout((Slot(None, Placement(0.0, 0.0, 0.0)),))
+
+
+@pytest.mark.parametrize("slot, key", [({"object": "sofa", "y": 1.0}, "x"), ({"object": "sofa", "x": 1.0}, "y")])
+def test_missing_position_is_an_error_not_zero(tmp_path, slot, key):
+    with pytest.raises(InferactError, match=f'slot 0: missing key "{key}"'):
+        load_layout(write(tmp_path, {"slots": [slot]}))
 
 
 @pytest.mark.parametrize(
@@ -34,9 +41,9 @@ def test_missing_numbers_default_to_zero_and_ints_are_accepted(tmp_path):
     [
         ({"slots": [{"object": "armchiar", "x": 0, "y": 0, "yaw": 0}]}, r"unknown object 'armchiar' \(did you mean armchair"),
         ('{"slots": [{"object": "sofa", "x": NaN}]}', "slot 0: x is nan"),
-        ('{"slots": [{"object": "sofa", "yaw": Infinity}]}', "slot 0: yaw is inf"),
-        ({"slots": [{"object": "sofa", "y": 25.0}]}, "y=25 m is more than 20 m"),
-        ({"slots": [{"object": "sofa", "x": -20.5}]}, "x=-20.5 m"),
+        ('{"slots": [{"object": "sofa", "x": 0, "y": 0, "yaw": Infinity}]}', "slot 0: yaw is inf"),
+        ({"slots": [{"object": "sofa", "x": 0, "y": 25.0}]}, "y=25 m is more than 20 m"),
+        ({"slots": [{"object": "sofa", "x": -20.5, "y": 0}]}, "x=-20.5 m"),
         ({"slots": [{"object": None}] * 4}, "4 slots but at most 3"),
         ('{"slots": [', "not valid JSON"),
         ({"slots": [{"obj": "sofa", "x": 0}]}, r"unknown key 'obj' \(did you mean object"),
@@ -60,7 +67,7 @@ def test_bad_layouts_are_one_line_errors(tmp_path, content, match):
 def test_missing_file_and_custom_limits(tmp_path):
     with pytest.raises(InferactError, match="cannot read layout"):
         load_layout(tmp_path / "nope.json")
-    two = {"slots": [{"object": "sofa"}, {"object": "table"}]}
+    two = {"slots": [{"object": "sofa", "x": 0, "y": 0}, {"object": "table", "x": 1, "y": 0}]}
     with pytest.raises(InferactError, match="at most 1"):
         load_layout(write(tmp_path, two), max_slots=1)
     from inferact.scene.catalogue import builtin_objects

@@ -44,16 +44,21 @@ def layout_non_collision(motion, layout_path: Path, objects) -> tuple[float | No
 
 
 def run_summon_stage(motion, objects, category: str | None, out: Path) -> Path:
-    """Run kinematic SUMMON on ``motion`` and write ``out/layout.json`` and ``out/summon.json``; returns the layout path."""
-    from baselines.summon.run import STATUS_OK, run_summon
+    """Run kinematic SUMMON on ``motion`` and write ``out/layout.json`` and ``out/summon.json`` (last); returns the layout path.
 
+    A finished stage (summon.json present) of an interrupted run is reused: SUMMON is deterministic.
+    """
+    from baselines.summon.run import STATUS_OK, run_summon
+    from inferact.harness.atomic import atomic_write_json
+
+    path = out / "layout.json"
+    if (out / "summon.json").is_file() and path.is_file():
+        return path
     result = run_summon(motion, list(objects), category=category)
     if result.status != STATUS_OK:
         raise InferactError(f"SUMMON placed nothing on {motion.name}: {result.message}; summon-physics needs a scene (pick a sit / lie clip)")
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "layout.json"
-    path.write_text(json.dumps(result.layout_json(), indent=2) + "\n")
-    (out / "summon.json").write_text(json.dumps(result.to_json(), indent=2) + "\n")
+    atomic_write_json(path, result.layout_json())
+    atomic_write_json(out / "summon.json", result.to_json())
     return path
 
 
@@ -83,36 +88,46 @@ def track_args(args, layout_path: Path) -> SimpleNamespace:
 
 
 def run_physics_command(args) -> int:
-    from inferact.rl.track_cli import build_config
-    from inferact.rl.tracker import load_motion_spec, setup, train_tracker
+    import sys
+
+    from inferact.harness.atomic import atomic_write_json
+    from inferact.harness.cli_checks import check_output_folder
+    from inferact.harness.resume import FINISHED, RESUME, RUN_OUTPUTS, clear_run, training_mode
+    from inferact.harness.run_dir import run_segment
+    from inferact.motion.spec import check_motion_spec
+    from inferact.rl.track_cli import _identity, build_config
+    from inferact.rl.tracker import config_to_dict, load_motion_spec, setup, train_tracker
     from inferact.scene.catalogue import builtin_objects
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InferactError(f"--out {out} is a file; pass a folder")
-    if not args.motion.startswith("proc:") and not Path(args.motion).is_file():
-        raise InferactError(f"motion file {args.motion} does not exist; pass a .npy / .npz clip or proc:KIND:HEIGHT[:SEED]")
+    out = check_output_folder(args.out, "--out")
+    check_motion_spec(args.motion)
+    layout_path = resolve_layout_path(args.layout) if args.layout else out / "summon" / "layout.json"
+    cfg = build_config(track_args(args, layout_path))  # --set and every other input checked before SUMMON runs
+    tracker_dir = out / "tracker"
+    config_dict = config_to_dict(cfg)
+    if args.force:
+        clear_run(out, ("summary.json", "meta.json") + (() if args.layout else ("summon",)))
+    mode = training_mode(tracker_dir, config_dict, _identity, force=args.force, outputs=RUN_OUTPUTS)
+    if mode == FINISHED and (out / "summary.json").is_file():
+        print(f"already finished: {out / 'summary.json'}")
+        return 0
     objects = builtin_objects()  # the simulator's object slots know the built-in catalogue only
     motion = load_motion_spec(args.motion, 30.0, args.crop)
-    if args.layout:
-        layout_path = resolve_layout_path(args.layout)
-    else:
-        category = args.category if args.category else (motion.layout[0].category if motion.layout else None)
-        layout_path = run_summon_stage(motion, objects, category, out / "summon")
-    cfg = build_config(track_args(args, layout_path))  # every input validated before anything compiles
-    st = setup(cfg)
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
-    non_collision, slots = layout_non_collision(st.motions[0], layout_path, objects)
-    print(f"{st.names[0]}: SUMMON layout {layout_path}: " + (", ".join(f"{s['object']} at ({s['x']:.2f}, {s['y']:.2f}, yaw {s['yaw']:.2f})" for s in slots) or "empty"))
-    tracker_dir = out / "tracker"
-    tracker_dir.mkdir(parents=True, exist_ok=True)
-    from inferact.rl.tracker import config_to_dict
-
-    (tracker_dir / "config.json").write_text(json.dumps(config_to_dict(cfg), indent=2))
-    summary = train_tracker(st, tracker_dir, resume=False, progress=not args.quiet)
-    record = physics_record(st.names[0], slots, non_collision, summary)
-    record["layout_file"] = str(layout_path)
-    (out / "summary.json").write_text(json.dumps(record, indent=2) + "\n")
+    with run_segment(out, sys.argv) as meta:
+        if not args.layout:
+            category = args.category if args.category else (motion.layout[0].category if motion.layout else None)
+            layout_path = run_summon_stage(motion, objects, category, out / "summon")
+        st = setup(cfg)
+        warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+        non_collision, slots = layout_non_collision(st.motions[0], layout_path, objects)
+        print(f"{st.names[0]}: SUMMON layout {layout_path}: " + (", ".join(f"{s['object']} at ({s['x']:.2f}, {s['y']:.2f}, yaw {s['yaw']:.2f})" for s in slots) or "empty"))
+        atomic_write_json(tracker_dir / "config.json", config_dict)
+        summary = train_tracker(st, tracker_dir, resume=mode == RESUME, progress=not args.quiet)
+        record = physics_record(st.names[0], slots, non_collision, summary)
+        record["seed"] = args.seed
+        record["layout_file"] = str(layout_path)
+        atomic_write_json(out / "summary.json", record)
+        meta["training_finished"] = bool(summary["finished"])
     nc = "n/a" if non_collision is None else f"{non_collision:.3f}"
     print(f"tracking score {record['tracking_score']:.3f}  success {record['success']:.2f}  non-collision {nc}")
     print(f"wrote {out / 'summary.json'}")
@@ -120,16 +135,23 @@ def run_physics_command(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("summon-physics", help="train the imitation controller with SUMMON's layout fixed; tracking score and success")
+    from inferact.harness.cli_checks import add_force_option
+
+    p = sub.add_parser("summon-physics", help="train the imitation controller with SUMMON's layout fixed; tracking score and success",
+                       description="Run kinematic SUMMON on the motion (or take --layout), then train the imitation "
+                                   "controller among SUMMON's objects and record tracking score, success and non-collision "
+                                   "in OUT/summary.json. Rerunning the same command resumes an unfinished run.")
     p.add_argument("--motion", required=True, help="motion file (.npy / .npz) or proc:KIND:HEIGHT[:SEED]")
     p.add_argument("--layout", default=None, help="use this SUMMON run folder's layout.json (or a layout file) instead of running SUMMON")
     p.add_argument("--category", default=None, choices=CATEGORIES, help="object class for SUMMON (default: the procedural ground truth's, else every object)")
     p.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
     p.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="PPO preset (smoke: CPU minutes; paper: GPU)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--minutes", type=float, default=None, help="training wall-time budget")
+    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    p.add_argument("--minutes", type=float, default=None,
+                   help="training wall-time budget of this call (rerun to continue); the first compile comes on top")
     p.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="tracker config overrides, e.g. ppo.num_envs=4 eval.num_rollouts=2")
     p.add_argument("--out", required=True, help="run folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_force_option(p, "runs: delete the run in --out and start afresh")
     p.set_defaults(func=run_physics_command)
 

@@ -46,11 +46,13 @@ class Trajectory:
     def save(self, path: str | Path) -> Path:
         from inferact.scene.layout_io import layout_to_dict
 
+        from inferact.harness.atomic import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, motion=self.motion, fps=self.fps, qpos=self.qpos, ref_qpos=self.ref_qpos,
-                            layout=json.dumps(layout_to_dict(self.layout)),
-                            **{f"term_{k}": v for k, v in self.terms.items()})
+        with atomic_path(path) as tmp:
+            np.savez_compressed(tmp, motion=self.motion, fps=self.fps, qpos=self.qpos, ref_qpos=self.ref_qpos,
+                                layout=json.dumps(layout_to_dict(self.layout)),
+                                **{f"term_{k}": v for k, v in self.terms.items()})
         return path
 
     @staticmethod

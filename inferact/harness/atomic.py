@@ -9,6 +9,7 @@ mistakes a half-written output for a finished one.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 from pathlib import Path
@@ -62,3 +63,17 @@ def atomic_savefig(fig, path: str | Path, **kwargs) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, **kwargs)
     return Path(path)
+
+
+def writes_atomically(fn):
+    """Decorate a writer whose first argument is its output path so it writes through :func:`atomic_path`.
+
+    The writer's own result is returned (the temporary path, if it returns that, becomes the final one).
+    """
+    @functools.wraps(fn)
+    def wrapper(path, *args, **kwargs):
+        with atomic_path(path) as tmp:
+            result = fn(tmp, *args, **kwargs)
+        return Path(path) if isinstance(result, Path) and result == tmp else result
+
+    return wrapper

@@ -16,6 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from inferact.errors import InferactError
+from inferact.harness.atomic import atomic_savefig, atomic_write_text
 
 CSV_COLUMNS = ("variant", "label", "iteration", "tracking_score_mean", "tracking_score_std", "tracking_score_min",
                "tracking_score_max", "n_runs")
@@ -82,7 +83,7 @@ def write_curves(curves: dict[str, tuple[str, list[dict]]], out_dir: str | Path,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     csv_path, png_path = out / f"{stem}.csv", out / f"{stem}.png"
-    csv_path.write_text(format_csv(curves))
+    atomic_write_text(csv_path, format_csv(curves))
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for name, (label, points) in curves.items():
         if not points:
@@ -96,6 +97,6 @@ def write_curves(curves: dict[str, tuple[str, list[dict]]], out_dir: str | Path,
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(png_path, dpi=120)
+    atomic_savefig(fig, png_path, dpi=120)
     plt.close(fig)
     return [png_path, csv_path]

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.harness.atomic import atomic_path, atomic_write_json
 
 COMPARE_METHODS = (("reference", "reference"), ("summon_physics", "SUMMON in physics"), ("inferact", "INFERACT"))
 PAPER_VIDEO_MOTIONS = 3
@@ -118,7 +119,8 @@ def write_comparisons(cells, root: Path, suite: str, width: int, height: int, co
         written.append(out)
         if copy_to is not None and i < PAPER_VIDEO_MOTIONS:
             copy_to.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(out, copy_to / f"{motion.name}.mp4")
+            with atomic_path(copy_to / f"{motion.name}.mp4") as tmp:
+                shutil.copyfile(out, tmp)
     return written
 
 
@@ -200,8 +202,7 @@ def cmd_media(args) -> int:
         plot_object_probabilities(distribution, run_dir / "object_probabilities.png")
         plot_contact_values({t.motion: read_pseudo_labels(run_dir / "pseudo_labels.csv", t.motion) for t in trajs},
                             run_dir / "contact_values.png", fps=trajs[0].fps)
-    (run_dir / "media.json").write_text(json.dumps({"summary_mtime": summary.stat().st_mtime,
-                                                    "size": [args.width, args.height]}) + "\n")
+    atomic_write_json(run_dir / "media.json", {"summary_mtime": summary.stat().st_mtime, "size": [args.width, args.height]})
     print(f"wrote media in {run_dir}")
     return 0
 

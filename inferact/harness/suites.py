@@ -114,9 +114,16 @@ class Cell:
         return self.run_dir / ("summon.json" if self.method.kind == "summon" else "summary.json")
 
     def identity(self) -> dict:
-        """What defines the run (written to ``cell.json``; a different one in the same folder is refused)."""
-        return {"suite": self.suite, "method": self.method.name, "motion": self.motion.name, "seed": self.seed,
-                "command": list(self.command[self._program_args():])}
+        """What defines the run (written to ``cell.json``; a different one in the same folder is refused).
+
+        ``inputs`` is the content hash of the motion file the command reads, so a run made from a
+        file that has since changed (a stale or swapped cache) is not taken as this run.
+        """
+        out = {"suite": self.suite, "method": self.method.name, "motion": self.motion.name, "seed": self.seed,
+               "command": list(self.command[self._program_args():])}
+        if self.motion.file is not None and Path(self.motion.file).is_file() and str(self.motion.file) in self.command:
+            out["inputs"] = {str(self.motion.file): file_sha256(self.motion.file)}
+        return out
 
     def _program_args(self) -> int:
         # the interpreter path may differ between machines; the arguments define the run
@@ -214,18 +221,53 @@ def expand_suite(suite: str, preset: str | Preset = "smoke", motions_dir: str | 
     return cells
 
 
+def file_sha256(path: str | Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _source_path(file: str | Path) -> Path:
+    """The sidecar naming a cached motion file's spec and content hash."""
+    return Path(str(file) + ".source.json")
+
+
+def cached_file_matches(m: EvalMotion) -> bool:
+    """Whether ``m.file`` is the procedural motion of ``m.spec`` (its sidecar names the spec and the file's hash)."""
+    path, source = Path(m.file), _source_path(m.file)
+    if not (path.is_file() and source.is_file()):
+        return False
+    try:
+        recorded = json.loads(source.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return isinstance(recorded, dict) and recorded.get("spec") == m.spec and recorded.get("sha256") == file_sha256(path)
+
+
 def write_procedural_files(motions: list[EvalMotion]) -> None:
-    """Save procedural motions as .npz for the CLIs that need a file (idempotent)."""
+    """Save procedural motions as .npz for the CLIs that need a file, each with a sidecar (spec + content hash).
+
+    A cached file is reused only when its sidecar names the same spec and its content still has
+    the recorded hash; otherwise (swapped, edited, or written before sidecars) it is regenerated.
+    """
+    from inferact.harness.atomic import atomic_path, atomic_write_json
     from inferact.motion.motion import save_npz
     from inferact.motion.procedural import synthesize
 
     for m in motions:
-        if not m.spec.startswith("proc:") or m.file is None or Path(m.file).is_file():
+        if not m.spec.startswith("proc:") or m.file is None or cached_file_matches(m):
             continue
+        if Path(m.file).exists():
+            print(f"regenerating {m.file}: it is not the motion of {m.spec} (content hash or spec differs)")
         parts = m.spec.split(":")
         motion = synthesize(parts[1], float(parts[2]), seed=int(parts[3]) if len(parts) == 4 else 0)
-        Path(m.file).parent.mkdir(parents=True, exist_ok=True)
-        save_npz(motion, m.file)
+        with atomic_path(m.file) as tmp:
+            save_npz(motion, tmp)
+        atomic_write_json(_source_path(m.file), {"spec": m.spec, "sha256": file_sha256(m.file)})
 
 
 @dataclass
@@ -242,12 +284,23 @@ def check_cell(cell: Cell) -> CellState:
     """Done (finished summary present, same ``cell.json``), pending, or an error for a different run in the folder."""
     path = cell.run_dir / "cell.json"
     if path.is_file():
-        old = json.loads(path.read_text())
-        if old != cell.identity():
-            raise InferactError(f"{cell.run_dir} holds a run with a different config (cell.json differs); "
-                                f"delete that folder or pick another --root")
+        try:
+            old = json.loads(path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            old = None  # a damaged cell.json: treat as a different run
+        new = cell.identity()
+        if isinstance(old, dict) and "inputs" not in old:  # written before inputs were hashed: compare the rest
+            new.pop("inputs", None)
+        if old != new:
+            what = "was made from a different input file" if isinstance(old, dict) and old.get("inputs") != new.get("inputs") \
+                and {k: v for k, v in old.items() if k != "inputs"} == {k: v for k, v in new.items() if k != "inputs"} \
+                else "holds a run with a different config"
+            raise InferactError(f"{cell.run_dir} {what} (cell.json differs); delete that folder or pick another --root")
     if cell.summary_path.is_file():
-        summary = json.loads(cell.summary_path.read_text())
+        try:
+            summary = json.loads(cell.summary_path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            return CellState(cell, False)  # a damaged summary is not a finished run
         finished = cell.method.kind == "summon" or summary.get("finished", True) is not False
         if finished:
             return CellState(cell, True, "already finished")
@@ -256,7 +309,6 @@ def check_cell(cell: Cell) -> CellState:
 
 def mark_cell(cell: Cell) -> Path:
     """Write ``cell.json`` (the identity of the run about to start)."""
-    cell.run_dir.mkdir(parents=True, exist_ok=True)
-    path = cell.run_dir / "cell.json"
-    path.write_text(json.dumps(cell.identity(), indent=2) + "\n")
-    return path
+    from inferact.harness.atomic import atomic_write_json
+
+    return atomic_write_json(cell.run_dir / "cell.json", cell.identity())

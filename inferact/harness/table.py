@@ -19,6 +19,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from inferact.errors import InferactError
+from inferact.harness.atomic import atomic_write_text
 
 DASH = "—"
 PAPER_TABLE = Path(__file__).resolve().parents[2] / "paper" / "table1.json"
@@ -184,7 +185,7 @@ def write_table(records: Sequence[RunRecord], methods: Sequence[tuple[str, str]]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.md", out / f"{stem}.csv", out / f"{stem}.tex"]
-    paths[0].write_text(format_markdown(rows, motion_rows, title))
-    paths[1].write_text(format_csv(rows))
-    paths[2].write_text(format_tex(rows, motion_rows, f"{_tex_escape(title)}: tracking score and success rate (mean $\\pm$ std over seeds and motions)"))
+    atomic_write_text(paths[0], format_markdown(rows, motion_rows, title))
+    atomic_write_text(paths[1], format_csv(rows))
+    atomic_write_text(paths[2], format_tex(rows, motion_rows, f"{_tex_escape(title)}: tracking score and success rate (mean $\\pm$ std over seeds and motions)"))
     return paths

@@ -139,16 +139,20 @@ def _load_render_mesh(path: Path, transform: np.ndarray):
 def load_object_json(path: str | Path) -> ObjectSpec:
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise InferactError(f"cannot read {path}: {exc.strerror}; check the path") from None
+    except UnicodeDecodeError:
+        raise InferactError(f"{path} is not UTF-8 text; pass an object JSON written by inferact objects import") from None
     except json.JSONDecodeError as exc:
         raise InferactError(f"{path} is not valid JSON (line {exc.lineno}: {exc.msg}); fix the file") from None
     return spec_from_dict(data, str(path), path.parent)
 
 
 def save_object_json(spec: ObjectSpec, path: str | Path, mesh: str | None = None, mesh_transform=None) -> None:
-    Path(path).write_text(json.dumps(spec_to_dict(spec, mesh, mesh_transform), indent=2) + "\n")
+    from inferact.harness.atomic import atomic_write_json
+
+    atomic_write_json(path, spec_to_dict(spec, mesh, mesh_transform))
 
 
 # ----------------------------------------------------------------------------- sources

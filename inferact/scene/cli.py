@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from inferact.errors import InferactError
-from inferact.harness.atomic import atomic_path
 from inferact.harness.cli_checks import add_force_option, check_output_file
 from inferact.scene.catalogue import get_object, load_objects, save_object_json, spec_to_dict
 from inferact.scene.types import CATEGORIES, MAX_BOXES, ObjectSpec
@@ -111,8 +110,7 @@ def cmd_import(args) -> int:
     if args.out is not None:
         out = Path(args.out)
         try:
-            with atomic_path(out) as tmp:
-                save_object_json(spec, tmp, mesh=str(Path(args.path).resolve()), mesh_transform=result.transform)
+            save_object_json(spec, out, mesh=str(Path(args.path).resolve()), mesh_transform=result.transform)
         except OSError as exc:
             raise InferactError(f"cannot write {out}: {exc.strerror}; check the folder") from None
         summary["out"] = str(out)

@@ -1,7 +1,7 @@
 """Layout files: ``{"slots": [{"object": "<name or null>", "x": .., "y": .., "yaw": ..}]}`` <-> :class:`Layout`.
 
-``x``/``y`` are the floor position of the object's origin (metres) and ``yaw`` its
-rotation about z (radians). Every problem is reported as one :class:`InferactError`
+``x``/``y`` are the floor position of the object's origin (metres, required for a slot
+holding an object) and ``yaw`` its rotation about z (radians, default 0). Every problem is reported as one :class:`InferactError`
 line naming the slot and the fix, before anything is simulated.
 """
 
@@ -18,6 +18,8 @@ from inferact.scene.types import Layout, ObjectSpec, Placement, Slot
 MAX_COORDINATE = 20.0
 """Objects further than this from the origin (metres, per axis) are rejected: the arena is smaller."""
 SLOT_KEYS = ("object", "x", "y", "yaw")
+REQUIRED_POSITION = ("x", "y")
+"""A slot holding an object must say where (a missing coordinate is an error, not 0); ``yaw`` defaults to 0."""
 
 
 def layout_from_dict(data, objects: tuple[ObjectSpec, ...] | None = None, max_slots: int = 3, where: str = "layout") -> Layout:
@@ -51,6 +53,8 @@ def layout_from_dict(data, objects: tuple[ObjectSpec, ...] | None = None, max_sl
                 raise InferactError(f"{at}: unknown object {name!r}{suggest(name, names)}; `inferact objects list` shows all names")
         values = {}
         for key in ("x", "y", "yaw"):
+            if key not in slot and key in REQUIRED_POSITION and name is not None:
+                raise InferactError(f'{at}: missing key "{key}" (metres); give the position of {name!r} as "x" and "y"')
             v = slot.get(key, 0.0)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InferactError(f"{at}: {key} must be a number, not {v!r}")
@@ -72,9 +76,11 @@ def load_layout(path: str | Path, objects: tuple[ObjectSpec, ...] | None = None,
     """Read and validate a layout JSON file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InferactError(f"cannot read layout {path}: {exc.strerror}; check the path") from None
+    except UnicodeDecodeError:
+        raise InferactError(f"layout {path} is not UTF-8 text (is it the right file?); pass a layout JSON") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -90,4 +96,6 @@ def save_layout(layout: Layout, path: str | Path) -> None:
         for key in ("x", "y", "yaw"):
             if not math.isfinite(s[key]):
                 raise InferactError(f"cannot save layout: slot {i} has {key}={s[key]}; give a finite number")
-    Path(path).write_text(json.dumps(data, indent=2) + "\n")
+    from inferact.harness.atomic import atomic_write_json
+
+    atomic_write_json(path, data)

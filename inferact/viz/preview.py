@@ -16,7 +16,7 @@ import numpy as np
 from tqdm import tqdm
 
 from inferact.errors import InferactError
-from inferact.harness.run_dir import finish_meta, run_path, write_config, write_meta
+from inferact.harness.run_dir import run_path, run_segment, write_config
 from inferact.motion.motion import GroundTruthObject, Motion
 from inferact.scene.types import CATEGORIES, Box, Layout, ObjectSpec, Placement, Slot
 from inferact.viz.recording import write_preview_recording
@@ -141,7 +141,12 @@ def run_preview(
     table = resolve_objects(layout, objects)
     run_dir = Path(run_dir)
     indices, fps = video_frame_indices(motion.num_frames, motion.fps, config.video_fps)
-    write_meta(run_dir, argv, device="cpu (MuJoCo kinematics + EGL off-screen rendering; JAX unused)")
+    with run_segment(run_dir, argv, device="cpu (MuJoCo kinematics + EGL off-screen rendering; JAX unused)") as meta:
+        return _render_preview(motion, layout, table, run_dir, config, indices, fps, progress, meta)
+
+
+def _render_preview(motion, layout, table, run_dir: Path, config: PreviewConfig, indices, fps: float, progress: bool,
+                    meta: dict) -> PreviewResult:
     write_config(run_dir, {
         "motion": {"name": motion.name, "source": motion.source, "fps": motion.fps, "frames": motion.num_frames},
         "layout": [] if layout is None else [
@@ -158,7 +163,7 @@ def run_preview(
                                            mininterval=0.5, disable=not progress), fps)
     recording = write_preview_recording(run_dir / "recording.rrd", motion, layout, table, contact_labels(motion),
                                         video_path=video if config.embed_video else None, video_frame_indices=indices)
-    finish_meta(run_dir, wall_s=round(time.perf_counter() - started, 2), outputs=["video.mp4", "recording.rrd"])
+    meta.update(wall_s=round(time.perf_counter() - started, 2), outputs=["video.mp4", "recording.rrd"])
     return PreviewResult(run_dir, video, recording, count, fps)
 
 

@@ -23,6 +23,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from inferact.errors import InferactError
+from inferact.harness.atomic import writes_atomically
 from inferact.eval.trajectory import Trajectory
 from inferact.scene.types import Layout, ObjectSpec
 from inferact.viz.recording import REFERENCE_COLOR, SIM_COLOR, log_character, log_objects, log_series, open_recording
@@ -83,6 +84,7 @@ def run_blueprint(training: bool, generator: bool) -> rrb.Blueprint:
                          collapse_panels=True)
 
 
+@writes_atomically
 def write_run_recording(
     path: str | Path,
     traj: Trajectory,

@@ -16,6 +16,7 @@ import imageio_ffmpeg
 import numpy as np
 
 from inferact.errors import InferactError
+from inferact.harness.atomic import writes_atomically
 
 MACRO_BLOCK = 16  # H.264 macro-block size: frame sides are padded to a multiple of it
 
@@ -29,6 +30,7 @@ def pad_to_macro_block(frame: np.ndarray) -> np.ndarray:
     return np.pad(frame, ((0, ph), (0, pw), (0, 0)))
 
 
+@writes_atomically
 def write_h264(path: str | Path, frames: Iterable[np.ndarray], fps: float, quality: float = 6.0) -> int:
     """Encode RGB uint8 frames (H, W, 3; all the same size) as an H.264/yuv420p mp4; returns the frame count.
 
