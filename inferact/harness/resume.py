@@ -73,4 +73,10 @@ def training_mode(folder: Path, config: dict, identity: Callable[[dict], dict], 
                             "the run from its start)")
     if not resume and _finished(folder / "summary.json"):
         return FINISHED
+    from inferact.rl import checkpoint as ckpt  # a damaged latest checkpoint is refused now, not after the compile
+
+    for directory in ("checkpoints", "layout_checkpoints"):
+        latest = ckpt.latest_checkpoint(folder / directory)
+        if latest is not None:
+            ckpt.verify_checkpoint(latest)
     return RESUME

@@ -134,11 +134,14 @@ def _results_dir(args, suite: str) -> Path:
 def cmd_suite(args) -> int:
     from inferact.harness.suites import SUITES, evaluation_motions, expand_suite, get_preset, write_procedural_files
 
+    from inferact.harness.cli_checks import check_output_folder
+
     started = time.perf_counter()
     suite = args.suite_command
     preset = get_preset(args.preset)
     program = (sys.executable, "-m", "inferact")
-    root = Path(args.root)
+    root = check_output_folder(args.root, "--root")
+    check_output_folder(_results_dir(args, suite), "--results")  # an unwritable output is refused before any run
     motions = evaluation_motions(preset, args.motions, root, suite)
     cells = expand_suite(suite, preset, root=root, program=program, motions=motions)
     results = _results_dir(args, suite)
@@ -178,10 +181,15 @@ def cmd_media(args) -> int:
     from inferact.scene.catalogue import builtin_objects
     from inferact.viz.run_media import read_pseudo_labels, training_series, write_run_recording, write_run_video
 
+    from inferact.harness.cli_checks import check_output_folder
+    from inferact.viz.render import check_render_size
+
     run_dir = Path(args.run_dir)
     summary = run_dir / "summary.json"
     if not summary.is_file():
         raise InferactError(f"{run_dir} has no summary.json; finish its training first")
+    check_render_size(args.width, args.height)
+    check_output_folder(run_dir, "RUN_DIR")  # media are derived from the run and are rewritten on every call
     objects = {o.name: o for o in builtin_objects()}
     trajs = run_trajectories(run_dir)  # one compiled rollout per run; each clip from frame 0
     layout_run = (run_dir / "generator.json").is_file()
@@ -212,7 +220,10 @@ def register(sub) -> None:
     s = p.add_subparsers(dest="suite_command", metavar="SUITE", required=True)
     for name, help_text in (("table1", "SUMMON / SUMMON in physics / INFERACT w/ POSA / INFERACT -> table1.md, .csv, .tex"),
                             ("ablation", "full / no_pose_prior / plain_rl / no_contact_gate -> ablation_curves.png, .csv")):
-        t = s.add_parser(name, help=help_text)
+        t = s.add_parser(name, help=help_text,
+                         description=f"{help_text}. Every run is a subprocess of an existing command in its own folder under "
+                                     "--root; finished runs are reused, unfinished ones resume, a folder holding a different "
+                                     "run is refused before anything starts. Rerun the same command after an interrupt.")
         t.add_argument("--preset", default="smoke", choices=("smoke", "paper"),
                        help="smoke: one short sit motion, 1 seed, tiny PPO (2-core CPU); paper: 4 motions x 3 seeds (GPU)")
         t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz) instead of the procedural motions; "
@@ -221,8 +232,11 @@ def register(sub) -> None:
         t.add_argument("--results", default=None, help="output folder (default: results/ for paper, runs/<suite>/results/ for smoke)")
         t.add_argument("--no-media", action="store_true", help="skip recordings, videos and plots")
         t.set_defaults(func=cmd_suite)
-    m = s.add_parser("media", help="one trained run's trajectory.npz, recording.rrd, video.mp4 (+ a layout run's plots)")
-    m.add_argument("run_dir")
-    m.add_argument("--width", type=int, default=320)
-    m.add_argument("--height", type=int, default=240)
+    m = s.add_parser("media", help="one trained run's trajectory.npz, recording.rrd, video.mp4 (+ a layout run's plots)",
+                     description="Roll out a finished run's controller from frame 0 of each clip and write trajectory.npz, "
+                                 "recording.rrd and video.mp4 (and a layout run's object-probability and contact-value "
+                                 "plots) into its folder; media.json, written last, marks them as done.")
+    m.add_argument("run_dir", help="a finished tracker / layout / summon-physics run folder (holding summary.json)")
+    m.add_argument("--width", type=int, default=320, help="video width in pixels, a multiple of 16 (default 320)")
+    m.add_argument("--height", type=int, default=240, help="video height in pixels, a multiple of 16 (default 240)")
     m.set_defaults(func=cmd_media)

@@ -93,6 +93,7 @@ def evaluate_run(run_dir: Path, num_rollouts: int | None = None) -> dict:
     latest = ckpt.latest_checkpoint(run_dir / "checkpoints")
     if latest is None:
         raise InferactError(f"{run_dir} has no controller checkpoint; train first (inferact layout train ... --out {run_dir})")
+    ckpt.verify_checkpoint(latest)  # a damaged checkpoint is refused before the env compiles
     st = setup(cfg)
     distribution = json.loads(dist_path.read_text())
     layouts = most_probable_layouts(distribution)

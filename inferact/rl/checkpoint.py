@@ -96,6 +96,20 @@ def save_checkpoint(directory: str | Path, train_state: Any, config: PPOConfig, 
     return final
 
 
+def verify_checkpoint(path: str | Path) -> Path:
+    """Read every byte of a checkpoint (manifest and each array) so a damaged one is refused before any env is built."""
+    path = Path(path)
+    try:
+        meta = json.loads((path / "manifest.json").read_text())
+        with np.load(path / "state.npz", allow_pickle=False) as stored:
+            for entry in meta["leaves"]:
+                stored[entry["name"]]
+    except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
+        raise InferactError(f"cannot read checkpoint {path} ({type(exc).__name__}: {exc}); it is damaged, delete it or "
+                            "resume from another one") from None
+    return path
+
+
 def read_checkpoint_config(path: str | Path) -> PPOConfig:
     """The PPO config stored next to a checkpoint."""
     path = Path(path)

@@ -320,10 +320,15 @@ def evaluate_run(run_dir: Path, eval_config: EvalConfig | None = None) -> tuple[
     config_path = run_dir / "config.json"
     if not config_path.exists():
         raise InferactError(f"{run_dir} is not a tracker run folder (no config.json); train one with inferact track train")
-    cfg = config_from_dict(json.loads(config_path.read_text()))
+    try:
+        cfg = config_from_dict(json.loads(config_path.read_text(encoding="utf-8")))
+    except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise InferactError(f"{config_path} is not a tracker config ({type(exc).__name__}); pass a folder written by "
+                            "inferact track train") from None
     latest = ckpt.latest_checkpoint(run_dir / "checkpoints")
     if latest is None:
         raise InferactError(f"{run_dir} has no checkpoint yet; train first (inferact track train ... --out {run_dir})")
+    ckpt.verify_checkpoint(latest)  # a damaged checkpoint is refused before the env compiles
     if eval_config is not None:
         cfg = dataclasses.replace(cfg, eval=eval_config)
     st = setup(cfg)
