@@ -18,7 +18,10 @@ from inferact.scene.types import CATEGORIES
 
 
 def register(subparsers) -> None:
-    group = subparsers.add_parser("baseline", help="baselines compared in Table 1 (SUMMON)")
+    group = subparsers.add_parser("baseline", help="baselines compared in Table 1 (SUMMON)",
+                                  description="SUMMON, the Table 1 baseline: kinematic placement on one motion (summon), "
+                                              "over a suite (summon-suite), merged summaries (summon-report), and the "
+                                              "controller trained on SUMMON's layout (summon-physics).")
     sub = group.add_subparsers(dest="baseline_command", metavar="BASELINE", required=True)
     p = sub.add_parser("summon", help="SUMMON's kinematic object placement from contact points",
                        description="Kinematic SUMMON on one motion: contact points from the body, objects placed to support "

@@ -148,8 +148,9 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
             "status": "running",
             "segments": [],
         }
+    legacy = "segments" not in meta  # a meta.json written before segments existed
     segments = meta.setdefault("segments", [])
-    if not segments and meta.get("start_time"):  # a meta.json written before segments existed
+    if legacy and meta.get("start_time"):
         old_git = meta.get("git") or {}
         segments.append({"start": meta["start_time"], "end": meta.get("end_time"), "command": meta.get("argv"),
                          "commit": old_git.get("commit"), "dirty": old_git.get("dirty"),

@@ -216,7 +216,8 @@ def cmd_media(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("suite", help="paper artefacts: Table 1 and the ablation curves from (reused) suite runs")
+    p = sub.add_parser("suite", help="paper artefacts: Table 1 and the ablation curves from (reused) suite runs",
+                       description="The paper's artefacts from suites of runs: table1, ablation, and one run's media.")
     s = p.add_subparsers(dest="suite_command", metavar="SUITE", required=True)
     for name, help_text in (("table1", "SUMMON / SUMMON in physics / INFERACT w/ POSA / INFERACT -> table1.md, .csv, .tex"),
                             ("ablation", "full / no_pose_prior / plain_rl / no_contact_gate -> ablation_curves.png, .csv")):

@@ -117,7 +117,9 @@ def cmd_eval(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("layout", help="generate scene layouts from motion by dual optimisation (INFERACT)")
+    p = sub.add_parser("layout", help="generate scene layouts from motion by dual optimisation (INFERACT)",
+                       description="INFERACT: the controller and the scene layout generator trained together (train, "
+                                   "resumable), and re-evaluation of a run's most probable layouts (eval).")
     s = p.add_subparsers(dest="layout_command", metavar="SUBCOMMAND", required=True)
     t = s.add_parser("train", help="train the controller and the layout generator together (resumable)",
                      description="Dual optimisation of the imitation controller and the scene layout generator. "
