@@ -106,12 +106,18 @@ def check_output_file(path: str | Path, name: str = "--out", suffixes: Iterable[
 
 
 def check_output_folder(path: str | Path, name: str = "--out", outputs: Iterable[str] = (), force: bool = False) -> Path:
-    """An output folder: not a file, writable, and holding none of ``outputs`` (file names) unless ``force``."""
+    """An output folder: not a file, writable, and holding none of ``outputs`` (file names) unless ``force``.
+
+    Outputs of a run that did not finish (its ``meta.json`` says interrupted or failed) are not
+    results: they are replaced without ``--force``.
+    """
+    from inferact.harness.run_dir import read_meta
+
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InferactError(f"{name} {path} is a file; pass a folder")
     check_writable_folder_for(path / "x", name)
-    if not force:
+    if not force and read_meta(path).get("status") not in ("interrupted", "failed"):
         present = [o for o in outputs if (path / o).exists()]
         if present:
             raise InferactError(f"{name} {path} already holds {present[0]}; pass --force to overwrite it or pick another folder")

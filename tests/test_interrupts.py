@@ -1,0 +1,116 @@
+"""Interrupts of the long commands: SIGINT during a run, then the same command again.
+
+The rerun's outputs equal an uninterrupted run's (byte for byte for media; record for record,
+timings aside, for summaries), no file under its final name is ever incomplete, and meta.json
+records the interrupted segment. Inputs are tiny so each test takes seconds of work.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
+
+
+def _inferact(*args: str) -> list[str]:
+    return [sys.executable, "-m", "inferact", *args]
+
+
+def _no_temporaries(folder: Path) -> None:
+    left = [p for p in folder.rglob("*") if ".tmp" in p.name]
+    assert not left, f"temporary files left behind: {left}"
+
+
+def _timeless(records: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in records]
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory):
+    """Two short sit clips and a one-object catalogue: SUMMON takes seconds on them."""
+    from inferact.cli import main
+
+    d = tmp_path_factory.mktemp("clips")
+    for h in ("0.40", "0.50"):
+        assert main(["motion", "export", f"proc:sit:{h}", "--start", "2", "--end", "4.5", "--out", str(d / "clips" / f"sit{h}.npz")]) == 0
+    (d / "objects").mkdir()
+    from inferact.scene.catalogue import get_object, spec_to_dict
+
+    (d / "objects" / "chair_dining.json").write_text(json.dumps(spec_to_dict(get_object("chair_dining"))))
+    return d
+
+
+def test_summon_suite_interrupted_then_rerun_equals_uninterrupted(clips, tmp_path):
+    args = ("baseline", "summon-suite", "--motions", str(clips / "clips"), "--objects", str(clips / "objects"))
+    reference = subprocess.run(_inferact(*args, "--out", str(tmp_path / "ref")), env=ENV, capture_output=True, text=True, timeout=600)
+    assert reference.returncode == 0, reference.stderr
+    out = tmp_path / "run"
+    proc = subprocess.Popen(_inferact(*args, "--out", str(out)), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stdout.readline()  # the first motion's record line: one record is on disk
+    assert "sit_h0.40_s0" in first, first + proc.stderr.read()
+    time.sleep(random.uniform(0.0, 0.3))
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=120) == 130
+    partial = json.loads((out / "summary.json").read_text())
+    assert [r["motion"] for r in partial] == ["sit_h0.40_s0"]
+    assert json.loads((out / "meta.json").read_text())["status"] == "interrupted"
+    _no_temporaries(out)
+    report = subprocess.run(_inferact("baseline", "summon-report", str(out), "--out", str(tmp_path / "rep")), env=ENV,
+                            capture_output=True, text=True, timeout=300)
+    assert report.returncode == 2 and "incomplete" in report.stderr  # never "1 of 1" from half a suite
+    rerun = subprocess.run(_inferact(*args, "--out", str(out)), env=ENV, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    assert "kept from the earlier run" in rerun.stdout
+    got, want = json.loads((out / "summary.json").read_text()), json.loads((tmp_path / "ref" / "summary.json").read_text())
+    assert _timeless(got) == _timeless(want)
+    meta = json.loads((out / "meta.json").read_text())
+    assert [s["status"] for s in meta["segments"]] == ["interrupted", "finished"] and meta["status"] == "finished"
+
+
+PREVIEW = ("preview", "--motion", "proc:sit:0.45", "--end", "3", "--width", "64", "--height", "48", "--fast", "--quiet")
+
+
+def test_preview_interrupted_never_leaves_a_partial_video(tmp_path):
+    from inferact.viz.video import probe_video
+
+    reference = subprocess.run(_inferact(*PREVIEW, "--out", str(tmp_path / "ref")), env=ENV, capture_output=True, text=True, timeout=600)
+    assert reference.returncode == 0, reference.stderr
+    frames = probe_video(tmp_path / "ref" / "video.mp4")["frames"]
+    out = tmp_path / "run"
+    proc = subprocess.Popen(_inferact(*PREVIEW, "--out", str(out)), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    seen_partial = False
+    while not (out / "meta.json").exists():  # the run has started work
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.01)
+    deadline = time.perf_counter() + random.uniform(0.0, 1.0)
+    while time.perf_counter() < deadline and proc.poll() is None:
+        if (out / "video.mp4").exists():  # under its final name it is always the whole video
+            seen_partial |= probe_video(out / "video.mp4")["frames"] != frames
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    code = proc.wait(timeout=120)
+    assert not seen_partial
+    assert code in (0, 130)
+    if code == 130:
+        assert json.loads((out / "meta.json").read_text())["status"] == "interrupted"
+    if (out / "video.mp4").exists():
+        assert probe_video(out / "video.mp4")["frames"] == frames
+    _no_temporaries(out)
+    rerun = subprocess.run(_inferact(*PREVIEW, "--out", str(out)), env=ENV, capture_output=True, text=True, timeout=600)
+    if code == 0:  # finished before the signal landed: its result is protected
+        assert rerun.returncode == 2 and "--force" in rerun.stderr
+        return
+    assert rerun.returncode == 0, rerun.stderr  # an interrupted run's outputs are replaced without --force
+    assert (out / "video.mp4").read_bytes() == (tmp_path / "ref" / "video.mp4").read_bytes()
+    assert (out / "recording.rrd").stat().st_size > 0
+    assert [s["status"] for s in json.loads((out / "meta.json").read_text())["segments"]] == ["interrupted", "finished"]
