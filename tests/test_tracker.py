@@ -87,3 +87,40 @@ def test_cpu_stall_warning_only_for_many_envs_on_cpu(capsys):
     msg = warn_if_cpu_stall_risk(32, "cpu")
     assert msg and "ppo.num_envs=8" in msg and "\n" not in msg
     assert msg in capsys.readouterr().err
+
+
+def test_interrupted_training_resumes_to_the_same_metrics(run_dir, tmp_path):
+    """SIGINT after the first checkpoint, then the same command: same summary and metrics as the uninterrupted run."""
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "inferact", "track", "train", "--motion", "proc:sit:0.45", "--out", str(out), "--quiet", "--set", *TINY]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    while not (out / "checkpoints" / "ckpt_0000000001").is_dir():
+        assert proc.poll() is None, proc.stderr.read()[-3000:]
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=600) == 130, "the run finished before the interrupt landed"
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["status"] == "interrupted" and not (out / "summary.json").exists()
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
+    assert done.returncode == 0, done.stderr[-3000:]
+    meta = json.loads((out / "meta.json").read_text())
+    assert [s["status"] for s in meta["segments"]] == ["interrupted", "finished"]
+    assert meta["segments"][0]["start"] == meta["start_time"]  # the resume does not overwrite the first start
+
+    def metrics(folder):
+        timing = ("train_seconds", "wall_s", "samples_per_s", "compile_s")
+        return [{k: v for k, v in json.loads(line).items() if k not in timing} for line in (folder / "metrics.jsonl").read_text().splitlines()]
+
+    assert metrics(out) == metrics(run_dir)
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (run_dir, out))
+    assert (a["tracking_score"], a["success_rate"], a["env_steps"]) == (b["tracking_score"], b["success_rate"], b["env_steps"])
+
+
+def test_resume_flag_on_a_fresh_folder_is_an_error(tmp_path, capsys):
+    assert main(["track", "train", "--motion", "proc:sit:0.45", "--out", str(tmp_path / "new"), "--resume", "--set", *TINY]) == 2
+    assert "drop --resume" in capsys.readouterr().err and not (tmp_path / "new").exists()
