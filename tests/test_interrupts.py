@@ -114,3 +114,32 @@ def test_preview_interrupted_never_leaves_a_partial_video(tmp_path):
     assert (out / "video.mp4").read_bytes() == (tmp_path / "ref" / "video.mp4").read_bytes()
     assert (out / "recording.rrd").stat().st_size > 0
     assert [s["status"] for s in json.loads((out / "meta.json").read_text())["segments"]] == ["interrupted", "finished"]
+
+
+def test_suite_interrupt_reaches_its_runs_and_the_rerun_completes_them(clips, tmp_path):
+    """Ctrl-C on a suite terminates its runs (SIGTERM); each records the interrupt, and the relaunch finishes the work."""
+    import threading
+
+    from inferact.harness.devices import RunSpec, launch_runs
+
+    out = tmp_path / "cell"
+    spec = RunSpec("summon-suite", tuple(_inferact("baseline", "summon-suite", "--motions", str(clips / "clips"),
+                                                   "--objects", str(clips / "objects"), "--out", str(out))),
+                   env={"PYTHONPATH": str(ROOT)}, log_path=tmp_path / "cell.log")
+
+    def interrupt_after_first_record():
+        while not (out / "summary.json").exists():
+            time.sleep(0.02)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt_after_first_record, daemon=True).start()
+    with pytest.raises(KeyboardInterrupt):
+        launch_runs([spec], gpus=[])
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["status"] == "interrupted", (tmp_path / "cell.log").read_text()
+    assert len(json.loads((out / "summary.json").read_text())) == 1
+    _no_temporaries(out)
+    (outcome,) = launch_runs([spec], gpus=[])
+    assert outcome.ok, (tmp_path / "cell.log").read_text()
+    assert [r["motion"] for r in json.loads((out / "summary.json").read_text())] == ["sit_h0.40_s0", "sit_h0.50_s0"]
+    assert [s["status"] for s in json.loads((out / "meta.json").read_text())["segments"]] == ["interrupted", "finished"]
