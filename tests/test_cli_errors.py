@@ -111,6 +111,7 @@ CASES = [
     (["preview", "--motion", "proc:sit:0.45", "--layout", "no_x.json", "--out", "p"], 'missing key "x"'),
     (["preview", "--motion", "good.npz", "--layout", "no_x.json", "--objects", "nofolder", "--out", "p"], ""),
     (["demo", "--out", "afile"], "is a file"),
+    (["demo", "--out", "p", "--width", "1048576"], "larger than"),
     (["demo", "--out", UNWRITABLE], "cannot write"),
     (["demo", "--out", "preview_done"], "--force"),
     # track / layout

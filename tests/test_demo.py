@@ -55,7 +55,8 @@ def test_demo_writes_h264_video_and_valid_recording(tmp_path):
     check = _verify(result.recording)
     assert check.returncode == 0, check.stderr
     meta = json.loads((tmp_path / "run" / "meta.json").read_text())
-    assert meta["status"] == "ok" and meta["end_time"] and meta["argv"] == ["inferact", "demo"]
+    assert meta["status"] == "finished" and meta["end_time"] and meta["argv"] == ["inferact", "demo"]
+    assert [s["status"] for s in meta["segments"]] == ["finished"]
     assert set(meta["packages"]) >= {"jax", "mujoco", "mujoco-mjx", "flax", "optax", "rerun-sdk"}
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["motion"]["frames"] == motion.num_frames and config["preview"]["width"] == 96

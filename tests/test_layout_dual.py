@@ -59,3 +59,37 @@ def test_user_errors_are_one_line(tmp_path, capsys):
     assert "not a layout run folder" in capsys.readouterr().err
     assert main(ARGS + ["--out", str(tmp_path / "b"), "--set", "env.num_slots=0"]) == 2
     assert "num_slots" in capsys.readouterr().err
+
+
+def test_interrupted_run_resumes_without_repeating_iterations(run_dir, tmp_path):
+    """SIGINT after the first checkpoint, then the same command: the run finishes where the uninterrupted one did.
+
+    Not metric-identical: a resumed dual loop starts a fresh layout window (inferact/layout/dual.py), so only
+    the schedule (iterations, env steps), the outputs and the provenance are compared.
+    """
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "inferact", *ARGS, "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    while not (out / "checkpoints").is_dir() or not any((out / "checkpoints").glob("ckpt_*")):
+        assert proc.poll() is None, proc.stderr.read()[-3000:]
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=600) == 130, "the run finished before the interrupt landed"
+    assert json.loads((out / "meta.json").read_text())["status"] == "interrupted" and not (out / "summary.json").exists()
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=3000)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert [s["status"] for s in json.loads((out / "meta.json").read_text())["segments"]] == ["interrupted", "finished"]
+    for name in OUTPUTS:
+        assert (out / name).is_file(), name
+    train = [json.loads(line)["iteration"] for line in (out / "metrics.jsonl").read_text().splitlines() if '"train"' in line]
+    assert train == sorted(set(train)), "an iteration was logged twice"
+    want = [json.loads(line)["iteration"] for line in (run_dir / "metrics.jsonl").read_text().splitlines() if '"train"' in line]
+    assert train == want
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (run_dir, out))
+    assert b["finished"] and a["env_steps"] == b["env_steps"] if "env_steps" in a else b["finished"]

@@ -131,8 +131,8 @@ def test_bad_inputs_are_one_line_errors(run, tmp_path, clip):
 @pytest.mark.parametrize(
     "extra, needle",
     [
-        (("--fps", 0), "fps must be > 0"),
-        (("--fps", -5), "fps must be > 0"),
+        (("--fps", 0), "outside the supported range"),
+        (("--fps", -5), "outside the supported range"),
         (("--start", 5.0), "outside the clip"),
         (("--end", 9.0), "outside the clip"),
         (("--start", -1.0), "outside the clip"),

@@ -97,7 +97,8 @@ def test_summon_report_merges_and_counts(tmp_path):
         d.joinpath("summary.json").write_text(json.dumps([
             {"motion": m, "method": "summon", "object": "chair_dining", "placement_error": e, "yaw_error_deg": 3.0,
              "non_collision": 0.99, "success": True} for m, e in recs]))
-    report_command(Namespace(summaries=[str(a), str(b / "summary.json")], out=str(tmp_path / "out"), tolerance=0.15))
+    report_command(Namespace(summaries=[str(a), str(b / "summary.json")], out=str(tmp_path / "out"), tolerance=0.15,
+                             allow_incomplete=False, force=False))
     merged = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert [r["motion"] for r in merged] == ["sit_h0.45_s0", "sit_h0.45_s1", "armchair"]
     assert merged[0]["source"] == str(a)
@@ -106,4 +107,5 @@ def test_summon_report_merges_and_counts(tmp_path):
     assert "- sit: 1 of 2 within 0.15 m (error 0.050 to 0.200 m, median 0.125)" in table
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(InferactError, match="not valid JSON"):
-        report_command(Namespace(summaries=[str(tmp_path / "bad.json")], out=str(tmp_path / "o2"), tolerance=0.15))
+        report_command(Namespace(summaries=[str(tmp_path / "bad.json")], out=str(tmp_path / "o2"), tolerance=0.15,
+                                 allow_incomplete=False, force=False))

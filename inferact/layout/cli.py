@@ -45,7 +45,7 @@ def cmd_train(args) -> int:
     config_dict = config_to_dict(cfg)
     if args.out:
         check_output_folder(out, "--out")
-    outputs = RUN_OUTPUTS + ("generator.json", "pseudo_labels.csv", "layout_checkpoints")
+    outputs = RUN_OUTPUTS + ("generator.json", "layout.json", "pseudo_labels.csv", "layout_checkpoints")
     mode = training_mode(out, config_dict, _identity, resume=args.resume, force=args.force, outputs=outputs)
     if mode == FINISHED:
         print(f"already finished: {out / 'summary.json'}")

@@ -176,9 +176,15 @@ def draw_label(frame: np.ndarray, text: str) -> np.ndarray:
     return frame
 
 
+MAX_RENDER_SIDE = 4096
+"""Largest frame side (pixels): the off-screen buffer and every frame are allocated from it."""
+
+
 def check_render_size(width: int, height: int) -> None:
     if width < 16 or height < 16 or width % 16 or height % 16:
         raise InferactError(f"render size {width}x{height} must be positive multiples of 16 (H.264 macro blocks), e.g. 480x368")
+    if width > MAX_RENDER_SIDE or height > MAX_RENDER_SIDE:
+        raise InferactError(f"render size {width}x{height} is larger than {MAX_RENDER_SIDE} pixels a side; pick e.g. 480x368")
 
 
 def render_motion_frames(
