@@ -1,7 +1,10 @@
-"""The MJX tracking env on CPU: jit + shapes, contact flag, NaN-safe resets, truncation, validation.
+"""The tracking env on both physics backends (MJX and native MuJoCo), on CPU: jit + shapes,
+contact flag, NaN-safe resets, truncation, validation, and the two backends' agreement.
 
-One env, two jitted programs (vmapped reset and step over 2 envs), shared by all tests.
+One env per backend, two jitted programs each (vmapped reset and step over 2 envs), shared by all tests.
 """
+
+import functools
 
 from types import SimpleNamespace
 
@@ -16,6 +19,7 @@ from inferact.motion.derive import motion_from_qpos
 from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
 from inferact.sim.config import EnvConfig
 from inferact.sim.env import METRIC_KEYS, TrackingEnv
+from inferact.sim.native_env import NativeTrackingEnv
 from inferact.sim.observation import observation_size
 
 SEAT_TOP = 0.405
@@ -47,15 +51,25 @@ def sitting_clip(frames: int = 90):
     return motion_from_qpos("sit", 30.0, np.repeat(q[None], frames, 0))
 
 
-@pytest.fixture(scope="module")
-def env():
+BACKENDS = {"mjx": TrackingEnv, "native": NativeTrackingEnv}
+
+
+@functools.cache
+def backend_env(backend: str):
+    """(env, (jitted vmapped reset, jitted vmapped step)) of the seated test scene on ``backend``."""
     layout = Layout((Slot("test_chair", Placement(0.0, 0.0, FACING_X)),))
-    return TrackingEnv([sitting_clip()], [seat_object()], layout, CONFIG)
+    env = BACKENDS[backend]([sitting_clip()], [seat_object()], layout, CONFIG)
+    return env, (jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step)))
+
+
+@pytest.fixture(scope="module", params=sorted(BACKENDS))
+def env(request):
+    return backend_env(request.param)[0]
 
 
 @pytest.fixture(scope="module")
 def fns(env):
-    return jax.jit(jax.vmap(env.reset)), jax.jit(jax.vmap(env.step))
+    return backend_env(env.backend)[1]
 
 
 @pytest.fixture(scope="module")
@@ -136,3 +150,38 @@ def test_bad_layouts_and_motions_fail_before_compiling(env):
         env.set_layout(None, np.array([5]), np.zeros((1, 3)))
     with pytest.raises(InferactError, match="unknown env config key"):
         CONFIG.override(num_slot=2)
+
+
+def test_backends_agree_on_the_same_states_and_targets():
+    """Same reference state, same PD targets (mid-range: the character folds up and hits the seat):
+    body positions after 1 control step within 1 cm, after 10 within 5 cm (measured: ~1e-6 m and
+    ~1e-4 m, float32 vs float64 and the solver's warm start); every step's contact flag equal."""
+    trajectories = {}
+    for backend in sorted(BACKENDS):
+        env, (_, step) = backend_env(backend)
+        s = jax.jit(jax.vmap(lambda k: env.reset_to(k, 0, 0.0)))(jax.random.split(jax.random.PRNGKey(0), 2))
+        body, contact = [], []
+        for _ in range(10):
+            s = step(s, jnp.zeros((2, env.action_size)))
+            body.append(np.asarray(env_body_positions(env, s)[0]))
+            contact.append(np.asarray(s.metrics["contact"]))
+        trajectories[backend] = np.array(body), np.array(contact)
+    (b_mjx, c_mjx), (b_nat, c_nat) = trajectories["mjx"], trajectories["native"]
+    err = np.linalg.norm(b_mjx - b_nat, axis=-1).max(axis=-1)
+    assert np.abs(b_mjx[-1] - b_mjx[0]).max() > 0.05, "the test motion should move the body"
+    assert err[0] < 0.01 and err[-1] < 0.05, err
+    np.testing.assert_array_equal(c_mjx, c_nat)
+
+
+def env_body_positions(env, state):
+    """Body positions (N, 15, 3) of a batched state, from the backend's own kinematics."""
+    if env.backend == "native":
+        return env.physics.kinematics(np.asarray(state.data.qpos, np.float64))
+    return np.asarray(state.data.xpos[:, 1:1 + sk.NUM_BODIES])
+
+
+@pytest.mark.parametrize("change, message", [({"backend": "bogus"}, "env.backend must be one of"),
+                                             ({"threads": 0}, "env.threads must be a positive integer")])
+def test_bad_backend_settings_are_one_line_errors(change, message):
+    with pytest.raises(InferactError, match=message):
+        CONFIG.override(**change)

@@ -82,8 +82,9 @@ def test_motion_that_does_not_fit_is_one_line_error(tmp_path, capsys):
 def test_cpu_stall_warning_only_for_many_envs_on_cpu(capsys):
     from inferact.rl.cpu_stall import CPU_SAFE_ENVS, warn_if_cpu_stall_risk
 
-    assert warn_if_cpu_stall_risk(CPU_SAFE_ENVS, "cpu") is None
-    assert warn_if_cpu_stall_risk(4096, "gpu") is None
-    msg = warn_if_cpu_stall_risk(32, "cpu")
+    assert warn_if_cpu_stall_risk(CPU_SAFE_ENVS, "mjx", "cpu") is None
+    assert warn_if_cpu_stall_risk(4096, "mjx", "gpu") is None
+    assert warn_if_cpu_stall_risk(4096, "native", "cpu") is None  # native physics runs outside XLA
+    msg = warn_if_cpu_stall_risk(32, "mjx", "cpu")
     assert msg and "ppo.num_envs=8" in msg and "\n" not in msg
     assert msg in capsys.readouterr().err

@@ -101,7 +101,7 @@ def run_physics_command(args) -> int:
         layout_path = run_summon_stage(motion, objects, category, out / "summon")
     cfg = build_config(track_args(args, layout_path))  # every input validated before anything compiles
     st = setup(cfg)
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
     non_collision, slots = layout_non_collision(st.motions[0], layout_path, objects)
     print(f"{st.names[0]}: SUMMON layout {layout_path}: " + (", ".join(f"{s['object']} at ({s['x']:.2f}, {s['y']:.2f}, yaw {s['yaw']:.2f})" for s in slots) or "empty"))
     tracker_dir = out / "tracker"

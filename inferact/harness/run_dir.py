@@ -103,11 +103,12 @@ def write_config(run_dir: str | Path, config: Any) -> Path:
     return _write_json(Path(run_dir) / "config.json", config)
 
 
-def write_meta(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> dict[str, Any]:
+def write_meta(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None, **extra: Any) -> dict[str, Any]:
     """Write ``meta.json`` at the start of a run: command line, git state, versions, device, start time.
 
     ``device`` defaults to JAX's first device (importing JAX); runs that never
-    use JAX (kinematic previews) say so instead of paying for the import.
+    use JAX (kinematic previews) say so instead of paying for the import. ``extra`` fields
+    (e.g. the physics backend) are recorded as given.
     """
     meta = {
         "argv": list(sys.argv if argv is None else argv),
@@ -119,6 +120,7 @@ def write_meta(run_dir: str | Path, argv: Sequence[str] | None = None, device: s
         "start_time": _now(),
         "end_time": None,
         "status": "running",
+        **extra,
     }
     _write_json(Path(run_dir) / "meta.json", meta)
     return meta

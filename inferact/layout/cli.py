@@ -22,6 +22,7 @@ def build_config(args):
                        preset=args.preset, seed=args.seed)
     num_objects = len(load_objects(args.objects))
     cfg = sync_network(apply_overrides(resolve_config(cfg, num_objects), args.set or []), num_objects)
+    cfg = dataclasses.replace(cfg, env=cfg.env.resolved())  # 'auto' made concrete: the run records what ran
     if args.minutes is not None:
         if not args.minutes > 0:
             raise InferactError(f"--minutes must be > 0, got {args.minutes}")
@@ -33,11 +34,11 @@ def build_config(args):
 def cmd_train(args) -> int:
     from inferact.harness.run_dir import finish_meta, run_path, write_meta
     from inferact.layout.dual import config_to_dict, setup, train_layout
-    from inferact.rl.track_cli import _identity
+    from inferact.rl.track_cli import _identity, physics_meta
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
     out = Path(args.out) if args.out else run_path("layout", cfg.variant, "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
     config_path = out / "config.json"
@@ -52,7 +53,7 @@ def cmd_train(args) -> int:
         resume = True  # same config, not finished: continue from the latest checkpoints
     out.mkdir(parents=True, exist_ok=True)
     config_path.write_text(json.dumps(config_dict, indent=2))
-    write_meta(out, sys.argv)
+    write_meta(out, sys.argv, **physics_meta(cfg.env))
     print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "
           f"{cfg.ppo.num_iterations} iterations of {cfg.ppo.batch_size} steps" + (" (resuming)" if resume else ""))
     summary = train_layout(st, out, resume=resume, progress=not args.quiet)

@@ -111,10 +111,10 @@ class LayoutSetup:
         return np.asarray([o.support_center for o in self.objects], np.float32)
 
     def env(self, env_config=None, layouts: list[Layout] | None = None):
-        from inferact.sim.env import TrackingEnv
+        from inferact.sim.backends import make_tracking_env
 
         layout = list(layouts) if layouts is not None else Layout(())
-        return TrackingEnv(self.motions, self.objects, layout, env_config or self.config.env)
+        return make_tracking_env(self.motions, self.objects, layout, env_config or self.config.env)
 
 
 def setup(config: LayoutConfig) -> LayoutSetup:

@@ -13,15 +13,18 @@ CPU_SAFE_ENVS = 8
 """The most envs seen to run PPO over the MJX env on XLA:CPU (2 cores)."""
 
 
-def warn_if_cpu_stall_risk(num_envs: int, backend: str | None = None) -> str | None:
-    """Print (to stderr) and return a one-line warning when ``num_envs`` exceeds CPU_SAFE_ENVS on XLA:CPU."""
-    if backend is None:
+def warn_if_cpu_stall_risk(num_envs: int, physics: str = "mjx", platform: str | None = None) -> str | None:
+    """Print (to stderr) and return a one-line warning when ``num_envs`` MJX envs exceed CPU_SAFE_ENVS on
+    XLA:CPU (``physics`` is the env backend: the native backend runs its physics outside XLA)."""
+    if physics != "mjx":
+        return None
+    if platform is None:
         import jax
 
-        backend = jax.default_backend()
-    if backend != "cpu" or num_envs <= CPU_SAFE_ENVS:
+        platform = jax.default_backend()
+    if platform != "cpu" or num_envs <= CPU_SAFE_ENVS:
         return None
     msg = (f"warning: {num_envs} envs on XLA:CPU: PPO over the MJX env has stalled forever at 32 envs on a 2-core "
-           f"CPU ({CPU_SAFE_ENVS} run); if it hangs, use --set ppo.num_envs={CPU_SAFE_ENVS} or a GPU")
+           f"CPU ({CPU_SAFE_ENVS} run); if it hangs, use --set ppo.num_envs={CPU_SAFE_ENVS} or a GPU, or the native backend (--set env.backend=native)")
     print(msg, file=sys.stderr, flush=True)
     return msg

@@ -19,6 +19,16 @@ def _identity(config_dict: dict) -> dict:
     return d
 
 
+def physics_meta(env_config) -> dict:
+    """What meta.json records about the physics: the backend and, on native, its threads."""
+    from inferact.sim.config import available_threads
+
+    meta = {"backend": env_config.backend}
+    if env_config.backend == "native":
+        meta["threads"] = env_config.threads or available_threads()
+    return meta
+
+
 def build_config(args) -> "TrackConfig":
     from inferact.harness.overrides import apply_overrides
     from inferact.rl.tracker import TrackConfig, resolve_config
@@ -26,7 +36,7 @@ def build_config(args) -> "TrackConfig":
     cfg = TrackConfig(motions=tuple(args.motion), layout=args.layout, crop=args.crop, preset=args.preset, seed=args.seed)
     cfg = resolve_config(cfg)
     cfg = apply_overrides(cfg, args.set or [])
-    if args.minutes is not None:
+    cfg = dataclasses.replace(cfg, env=cfg.env.resolved())  # 'auto' made concrete: the run records what ran is not None:
         if not args.minutes > 0:
             raise InferactError(f"--minutes must be > 0, got {args.minutes}")
         cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, max_train_seconds=60.0 * args.minutes))
@@ -40,7 +50,7 @@ def cmd_train(args) -> int:
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
     cfg = st.config  # with the derived initial pose bias
     out = Path(args.out) if args.out else run_path("track", "tracker", "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
@@ -57,7 +67,7 @@ def cmd_train(args) -> int:
         resume = True  # same config, not finished: continue from the latest checkpoint
     out.mkdir(parents=True, exist_ok=True)
     config_path.write_text(json.dumps(config_dict, indent=2))
-    write_meta(out, sys.argv)
+    write_meta(out, sys.argv, **physics_meta(cfg.env))
     for name, layout in zip(st.names, st.layouts):
         slots = ", ".join(f"{s.object} at ({s.placement.x:.2f}, {s.placement.y:.2f}, yaw {s.placement.yaw:.2f})" for s in layout.slots) or "no object"
         print(f"{name}: {st.motions[st.names.index(name)].num_frames} frames; {slots}")

@@ -62,7 +62,7 @@ def resolve_config(config: TrackConfig) -> TrackConfig:
         # iteration of the MJX env at 32 envs; 4-8 envs run. The smoke tracker stays there.
         ppo = ppo.replace(num_envs=8, unroll_length=8, num_minibatches=2, update_epochs=2, num_timesteps=8 * 8 * 10)
     network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=len(builtin_objects()))
-    return dataclasses.replace(config, ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
+    return dataclasses.replace(config, env=config.env.resolved(), ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
 
 
 # ---- inputs --------------------------------------------------------------------------------------
@@ -131,9 +131,9 @@ class TrackerSetup:
         return [m.name for m in self.motions]
 
     def env(self, env_config: EnvConfig | None = None):
-        from inferact.sim.env import TrackingEnv
+        from inferact.sim.backends import make_tracking_env
 
-        return TrackingEnv(self.motions, self.objects, list(self.layouts), env_config or self.config.env)
+        return make_tracking_env(self.motions, self.objects, list(self.layouts), env_config or self.config.env)
 
 
 def setup(config: TrackConfig) -> TrackerSetup:

@@ -10,6 +10,8 @@ from inferact.errors import InferactError
 from inferact.sim.reward import RewardWeights
 from inferact.sim.slots import MAX_SLOTS
 
+BACKENDS = ("auto", "native", "mjx")
+
 # Humanoid geoms that plausibly touch furniture when sitting, lying or leaning.
 DEFAULT_OBJECT_CONTACT_GEOMS = (
     "pelvis", "upper_waist", "torso", "head",
@@ -40,8 +42,11 @@ class EnvConfig:
     """Humanoid geoms paired with every slot box (pairs = len x boxes_per_slot x num_slots)."""
     floor_contact_geoms: tuple[str, ...] = sk.GEOM_NAMES
     """Humanoid geoms paired with the floor."""
-    contact_distance: float = 0.01
-    """A humanoid-object pair closer than this (metres) counts as contact for the flag c_t."""
+    contact_distance: float = 0.0
+    """A humanoid-object pair whose signed distance is below this (metres, <= 0) counts as contact for
+    the flag c_t: 0 = touching, the contacts the physics acts on. Positive values are refused: MJX's
+    collision functions report no distance for separated geoms, so a 'near' flag could not mean
+    the same on both backends."""
     episode_length: int = 512
     """Control steps before a time-limit end (``info['truncation']``)."""
     termination_distance: float = 0.5
@@ -60,6 +65,12 @@ class EnvConfig:
     """'random' mode: placements uniform in [-r, r]^2 around the origin, yaw uniform in [-pi, pi)."""
     reward: RewardWeights = field(default_factory=RewardWeights)
     """Tracking reward weights and scales."""
+    backend: str = "auto"
+    """Physics backend: 'native' (MuJoCo's C library, threaded, on the CPU), 'mjx' (MuJoCo MJX in
+    JAX, for GPUs), or 'auto' (mjx where JAX sees a GPU, else native). Observation, reward,
+    termination, resets and the contact flag are the same functions on both."""
+    threads: int | None = None
+    """Native backend: physics threads (None: every core this process may use)."""
 
     def __post_init__(self):
         checks = [
@@ -71,10 +82,18 @@ class EnvConfig:
             (self.termination_distance > 0 and self.fall_height > 0, "termination_distance and fall_height must be > 0"),
             (self.layout_mode in ("hold", "random"), f"layout_mode must be 'hold' or 'random', got {self.layout_mode!r}"),
             (self.init_pos_noise >= 0 and self.init_joint_noise >= 0, "initial-state noise must be >= 0"),
+            (self.contact_distance <= 0.0, f"env.contact_distance must be <= 0 (signed distance, 0 = touching), got {self.contact_distance}"),
+            (self.backend in BACKENDS, f"env.backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}"),
+            (self.threads is None or (isinstance(self.threads, int) and not isinstance(self.threads, bool) and self.threads >= 1),
+             f"env.threads must be a positive integer (or unset for all cores), got {self.threads!r}"),
         ]
         for ok, message in checks:
             if not ok:
                 raise InferactError(message)
+
+    def resolved(self) -> "EnvConfig":
+        """This config with ``backend='auto'`` made concrete (what a run records and compares)."""
+        return self if self.backend != "auto" else dataclasses.replace(self, backend=default_backend())
 
     @property
     def control_dt(self) -> float:
@@ -96,3 +115,20 @@ def env_config_from_dict(values: dict) -> EnvConfig:
     for key in ("object_contact_geoms", "floor_contact_geoms"):
         env[key] = tuple(env[key])
     return EnvConfig(**env)
+
+
+def default_backend() -> str:
+    """'mjx' when JAX's default device is a GPU, else 'native'."""
+    import jax
+
+    return "mjx" if jax.default_backend() in ("gpu", "cuda", "rocm") else "native"
+
+
+def available_threads() -> int:
+    """Cores this process may run on (the native backend's default thread count)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)

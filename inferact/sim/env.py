@@ -16,7 +16,7 @@ Timing: ``info['ref_time']`` is the reference time the current simulated state i
 scored against; the observation's reference block s^R is the *next* frame
 (``ref_time + dt``), the target the next action is rewarded for reaching.
 Per-step ``metrics``: the six reward terms (``r_*``), ``reward``, ``contact`` (c_t:
-any humanoid-object pair within ``contact_distance`` in any physics substep),
+any humanoid-object pair touching, signed distance < ``contact_distance``, in any physics substep),
 ``fell``, ``terminated``, ``truncated``, ``max_body_error`` (max over hands, feet,
 head, pelvis, metres; the success test is max over an episode < 0.3 m) and
 ``nan_resets``.
@@ -79,8 +79,16 @@ def _contact_of(d: mjx.Data):
     return impl.contact if impl is not None and hasattr(impl, "contact") else d.contact
 
 
-class TrackingEnv:
-    """Humanoid + L object slots tracking reference clips; ``reset(rng)`` / ``step(state, action)`` are pure."""
+class TrackingEnvBase:
+    """Humanoid + L object slots tracking reference clips; ``reset(rng)`` / ``step(state, action)`` are pure.
+
+    Everything but the physics lives here, shared by both backends: reference state
+    initialisation, observation, reward, termination, auto-reset, NaN handling and the
+    metrics. A backend supplies ``_make_data`` (a simulator state and body positions from
+    qpos/qvel and a layout), ``_advance`` (one control step of physics) and ``_place_mocaps``.
+    """
+
+    backend = "base"
 
     def __init__(
         self,
@@ -114,11 +122,6 @@ class TrackingEnv:
             tuple(config.floor_contact_geoms), options,
         )
         self.mj_model = self.world.model
-        self.mjx_model = mjx.put_model(self.mj_model, impl="jax")
-        self._data0 = mjx.make_data(self.mjx_model, impl="jax")
-        self._slot_geoms = jnp.asarray(self.world.slot_geom_ids.reshape(-1))
-        self._slot_mocaps = jnp.asarray(self.world.slot_mocap_ids)
-        self._object_geoms = jnp.asarray(self.world.slot_geom_ids.reshape(-1))
         self._durations = self.library.duration
 
     # ---- sizes -------------------------------------------------------------------------------
@@ -136,28 +139,6 @@ class TrackingEnv:
         return self.config.control_dt
 
     # ---- layout ------------------------------------------------------------------------------
-    def _env_model(self, ids: jnp.ndarray, q: jnp.ndarray) -> mjx.Model:
-        """The model with this env's slot boxes; under vmap these fields become per-env (batched model)."""
-        m = self.mjx_model
-        if self.config.num_slots == 0:
-            return m
-        geo = slot_geometry(self.objects, ids, q)
-        size = geo.box_size.reshape(-1, 3)
-        return m.replace(
-            geom_size=m.geom_size.at[self._slot_geoms].set(size),
-            geom_pos=m.geom_pos.at[self._slot_geoms].set(geo.box_pos.reshape(-1, 3)),
-            geom_rbound=m.geom_rbound.at[self._slot_geoms].set(jnp.linalg.norm(size, axis=-1)),
-        )
-
-    def _place_mocaps(self, d: mjx.Data, ids: jnp.ndarray, q: jnp.ndarray) -> mjx.Data:
-        if self.config.num_slots == 0:
-            return d
-        geo = slot_geometry(self.objects, ids, q)
-        return d.replace(
-            mocap_pos=d.mocap_pos.at[self._slot_mocaps].set(geo.mocap_pos),
-            mocap_quat=d.mocap_quat.at[self._slot_mocaps].set(geo.mocap_quat),
-        )
-
     def _random_layout(self, rng: jax.Array) -> tuple[jnp.ndarray, jnp.ndarray]:
         L, r = self.config.num_slots, self.config.random_layout_radius
         k_id, k_xy, k_yaw = jax.random.split(rng, 3)
@@ -195,7 +176,7 @@ class TrackingEnv:
         """A new episode at a random clip (and a random frame with reference state init) with the default layout."""
         return self._reset(rng, self.default_layout_ids, self.default_layout_q)
 
-    def _reset(self, rng: jax.Array, ids: jnp.ndarray, q: jnp.ndarray) -> State:
+    def _reset(self, rng: jax.Array, ids: jnp.ndarray, q: jnp.ndarray, mask=None) -> State:
         rng, k_motion, k_time, k_layout = jax.random.split(rng, 4)
         if self.config.layout_mode == "random":
             ids, q = self._random_layout(k_layout)
@@ -205,10 +186,13 @@ class TrackingEnv:
         time = jnp.float32(0.0)
         if self.config.reference_state_init:
             time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
-        return self.reset_to(rng, motion_id, time, ids, q)
+        return self.reset_to(rng, motion_id, time, ids, q, mask)
 
-    def reset_to(self, rng: jax.Array, motion_id, time_s, ids=None, placements=None) -> State:
-        """A new episode at ``time_s`` of clip ``motion_id`` (evaluation: time 0 of each clip), optional layout."""
+    def reset_to(self, rng: jax.Array, motion_id, time_s, ids=None, placements=None, mask=None) -> State:
+        """A new episode at ``time_s`` of clip ``motion_id`` (evaluation: time 0 of each clip), optional layout.
+
+        ``mask`` (scalar bool, None = True) tells a backend whether this state will be used, so
+        the native backend computes body positions only for envs that actually reset."""
         motion_id = jnp.asarray(motion_id, jnp.int32)
         if ids is None:
             ids = self.default_layout_ids if self.motion_layout_ids is None else self.motion_layout_ids[motion_id]
@@ -227,11 +211,9 @@ class TrackingEnv:
             a = self.config.init_joint_noise
             qpos = qpos.at[7:].add(jax.random.uniform(k_joint, (sk.NUM_DOF,), minval=-a, maxval=a))
         qpos = qpos.at[7:].set(jnp.clip(qpos[7:], _DOF_LOW, _DOF_HIGH))
-        m = self._env_model(ids, q)
-        d = self._data0.replace(qpos=qpos, qvel=ref.qvel, ctrl=qpos[7:])
-        d = mjx.kinematics(m, self._place_mocaps(d, ids, q))  # body positions for the first observation
+        d, body_pos = self._make_data(qpos, ref.qvel, ids, q, mask)  # body positions for the first observation
         ref_next = sample_frame(self.library, motion_id, time_s + self.dt)
-        obs = ob.observation(d.qpos, d.qvel, d.xpos[_BODY], ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
+        obs = ob.observation(qpos, ref.qvel, body_pos, ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
         zero = jnp.float32(0.0)
         info = {
             "rng": rng,
@@ -247,33 +229,15 @@ class TrackingEnv:
         return State(d, obs, zero, zero, {k: zero for k in METRIC_KEYS}, info)
 
     # ---- step --------------------------------------------------------------------------------
-    def _object_contact(self, d: mjx.Data) -> jnp.ndarray:
-        """c for one physics step: any humanoid-object pair closer than ``contact_distance``."""
-        if self.config.num_slots == 0:
-            return jnp.array(False)
-        c = _contact_of(d)
-        is_obj = jnp.isin(c.geom, self._object_geoms).any(axis=-1)
-        return jnp.any(is_obj & (c.dist < self.config.contact_distance))
-
     def step(self, state: State, action: jax.Array) -> State:
         cfg, info = self.config, state.info
         ids, q, motion_id = info["layout_ids"], info["layout_q"], info["motion_id"]
-        m = self._env_model(ids, q)
         target = (_DOF_HIGH + _DOF_LOW) / 2 + (_DOF_HIGH - _DOF_LOW) / 2 * jnp.clip(action, -1.0, 1.0)
-        d = state.data.replace(ctrl=target)
-
-        def substep(_, carry):
-            d, touched = carry
-            d = mjx.step(m, d)
-            return d, touched | self._object_contact(d)
-
-        d, touched = jax.lax.fori_loop(0, cfg.substeps, substep, (d, jnp.array(False)))
-        d = mjx.kinematics(m, d)  # xpos after mjx.step lags qpos by one physics step; refresh it
-        body_pos = d.xpos[_BODY]
+        d, qpos, qvel, body_pos, touched = self._advance(state.data, ids, q, target)
 
         t = info["ref_time"] + self.dt
         ref = sample_frame(self.library, motion_id, t)
-        reward, terms = tracking_reward(d.qpos, d.qvel, body_pos, ref.qpos, ref.qvel, ref.body_pos, cfg.reward)
+        reward, terms = tracking_reward(qpos, qvel, body_pos, ref.qpos, ref.qvel, ref.body_pos, cfg.reward)
         errors = jnp.linalg.norm(body_pos[_METRIC_IDS] - ref.body_pos[_METRIC_IDS], axis=-1)
         max_error = jnp.max(errors)
         fell = (body_pos[_PELVIS, 2] < ref.body_pos[_PELVIS, 2] - cfg.fall_height) | (
@@ -281,9 +245,9 @@ class TrackingEnv:
         )
         steps = info["step"] + 1
         ref_next = sample_frame(self.library, motion_id, t + self.dt)
-        obs = ob.observation(d.qpos, d.qvel, body_pos, ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
+        obs = ob.observation(qpos, qvel, body_pos, ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
 
-        bad = ~(jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel)) & jnp.all(jnp.isfinite(obs)) & jnp.isfinite(reward))
+        bad = ~(jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel)) & jnp.all(jnp.isfinite(obs)) & jnp.isfinite(reward))
         terminated = (max_error > cfg.termination_distance) | fell | bad
         out_of_reference = t + self.dt > self._durations[motion_id] + 1e-4
         truncated = ((steps >= cfg.episode_length) | out_of_reference) & ~terminated
@@ -291,7 +255,7 @@ class TrackingEnv:
         reward = jnp.where(bad, 0.0, reward)
 
         rng, k_reset = jax.random.split(info["rng"])
-        fresh = self._reset(k_reset, ids, q)
+        fresh = self._reset(k_reset, ids, q, mask=done)
         pick = lambda new, old: jnp.where(done, new, old)  # noqa: E731
         data = jax.tree_util.tree_map(pick, fresh.data, d)
         f = lambda x: jnp.where(bad, 0.0, x).astype(jnp.float32)  # noqa: E731
@@ -314,7 +278,87 @@ class TrackingEnv:
         return State(data, pick(fresh.obs, obs), reward.astype(jnp.float32), done.astype(jnp.float32), metrics, new_info)
 
 
-def contact_flag_geoms(env: TrackingEnv) -> list[str]:
+    # ---- backend hooks -------------------------------------------------------------------------
+    def _make_data(self, qpos, qvel, ids, q, mask):
+        """(simulator state, body positions (15, 3)) at qpos/qvel with layout ids/q."""
+        raise NotImplementedError
+
+    def _advance(self, data, ids, q, target):
+        """One control step of physics toward PD targets ``target``:
+        (data, qpos, qvel, body positions (15, 3), contact flag c_t over the substeps)."""
+        raise NotImplementedError
+
+    def _place_mocaps(self, data, ids, q):
+        """``data`` with the slots' poses for layout ids/q (backends that keep them in the state)."""
+        return data
+
+
+class TrackingEnv(TrackingEnvBase):
+    """The tracking env on MuJoCo MJX (JAX): one batched program per step, for GPUs."""
+
+    backend = "mjx"
+
+    def __init__(self, motions, objects=(), layout=None, config: EnvConfig = EnvConfig()):
+        super().__init__(motions, objects, layout, config)
+        self.mjx_model = mjx.put_model(self.mj_model, impl="jax")
+        self._data0 = mjx.make_data(self.mjx_model, impl="jax")
+        self._slot_geoms = jnp.asarray(self.world.slot_geom_ids.reshape(-1))
+        self._slot_mocaps = jnp.asarray(self.world.slot_mocap_ids)
+        self._object_geoms = jnp.asarray(self.world.slot_geom_ids.reshape(-1))
+
+    def _env_model(self, ids: jnp.ndarray, q: jnp.ndarray) -> mjx.Model:
+        """The model with this env's slot boxes; under vmap these fields become per-env (batched model)."""
+        m = self.mjx_model
+        if self.config.num_slots == 0:
+            return m
+        geo = slot_geometry(self.objects, ids, q)
+        size = geo.box_size.reshape(-1, 3)
+        return m.replace(
+            geom_size=m.geom_size.at[self._slot_geoms].set(size),
+            geom_pos=m.geom_pos.at[self._slot_geoms].set(geo.box_pos.reshape(-1, 3)),
+            geom_rbound=m.geom_rbound.at[self._slot_geoms].set(jnp.linalg.norm(size, axis=-1)),
+        )
+
+    def _place_mocaps(self, d: mjx.Data, ids: jnp.ndarray, q: jnp.ndarray) -> mjx.Data:
+        if self.config.num_slots == 0:
+            return d
+        geo = slot_geometry(self.objects, ids, q)
+        return d.replace(
+            mocap_pos=d.mocap_pos.at[self._slot_mocaps].set(geo.mocap_pos),
+            mocap_quat=d.mocap_quat.at[self._slot_mocaps].set(geo.mocap_quat),
+        )
+
+    def _object_contact(self, d: mjx.Data) -> jnp.ndarray:
+        """c for one physics step: any humanoid-object pair with signed distance below ``contact_distance`` (<= 0).
+
+        MJX reports a distance only for touching pairs (separated ones carry a large sentinel)."""
+        if self.config.num_slots == 0:
+            return jnp.array(False)
+        c = _contact_of(d)
+        is_obj = jnp.isin(c.geom, self._object_geoms).any(axis=-1)
+        return jnp.any(is_obj & (c.dist < self.config.contact_distance))
+
+    def _make_data(self, qpos, qvel, ids, q, mask):
+        m = self._env_model(ids, q)
+        d = self._data0.replace(qpos=qpos, qvel=qvel, ctrl=qpos[7:])
+        d = mjx.kinematics(m, self._place_mocaps(d, ids, q))
+        return d, d.xpos[_BODY]
+
+    def _advance(self, data, ids, q, target):
+        m = self._env_model(ids, q)
+        d = data.replace(ctrl=target)
+
+        def substep(_, carry):
+            d, touched = carry
+            d = mjx.step(m, d)
+            return d, touched | self._object_contact(d)
+
+        d, touched = jax.lax.fori_loop(0, self.config.substeps, substep, (d, jnp.array(False)))
+        d = mjx.kinematics(m, d)  # xpos after mjx.step lags qpos by one physics step; refresh it
+        return d, d.qpos, d.qvel, d.xpos[_BODY], touched
+
+
+def contact_flag_geoms(env: TrackingEnvBase) -> list[str]:
     """Names of the geoms whose contacts set the flag c_t (the slot boxes), for documentation and debugging."""
     return [mujoco.mj_id2name(env.mj_model, mujoco.mjtObj.mjOBJ_GEOM, int(g)) for g in env.world.slot_geom_ids.reshape(-1)]
 
