@@ -111,11 +111,26 @@ def make_rollout_fn(env, networks: PPONetworks, num_steps: int):
     return jax.jit(jax.vmap(one, in_axes=(None, None, 0)))
 
 
+_ROLLOUT_FNS: dict = {}
+
+
+def _cached_rollout_fn(env, networks: PPONetworks, num_steps: int):
+    """:func:`make_rollout_fn`, compiled once per (env, networks, length): a run evaluates every few
+    iterations, and a program holding host callbacks (native physics) is not in JAX's disk cache."""
+    key = (id(env), id(networks), num_steps)
+    hit = _ROLLOUT_FNS.get(key)
+    if hit is None or hit[0] is not env or hit[1] is not networks:
+        if len(_ROLLOUT_FNS) > 8:
+            _ROLLOUT_FNS.clear()
+        hit = _ROLLOUT_FNS[key] = (env, networks, make_rollout_fn(env, networks, num_steps))
+    return hit[2]
+
+
 def evaluate(env, networks: PPONetworks, params: ModelParams, names: list[str], config: EvalConfig = EvalConfig()) -> EvalReport:
     """Evaluate ``params`` on every clip of ``env`` (an env built with :func:`eval_env_config`)."""
     durations = np.asarray(env.library.duration)
     clip_steps = [max(1, int(np.floor(d / env.dt + 1e-6))) for d in durations]
-    rollout = make_rollout_fn(env, networks, max(clip_steps))  # one program for every clip
+    rollout = _cached_rollout_fn(env, networks, max(clip_steps))  # one program for every clip
     keys = jax.random.split(jax.random.PRNGKey(config.seed), config.num_rollouts)
     clips = []
     for i, name in enumerate(names):

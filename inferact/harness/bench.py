@@ -1,10 +1,14 @@
-"""``inferact bench``: physics steps/s and end-to-end PPO samples/s vs number of envs.
+"""``inferact bench``: physics steps/s, env control steps/s and end-to-end PPO samples/s vs env count.
 
 The scene is the one every Table 1 method trains on: the humanoid tracking a sitting
-clip with one catalogue chair in its slot. Physics is timed with small random actions
-(the DESIGN.md protocol); PPO is timed over whole training iterations (rollout + GAE +
-epochs x minibatches of updates), after compilation. Results go to
-``results/bench/<card>.json`` with the command, commit, device and versions.
+clip with one catalogue chair in its slot. Three rates per env count, after compilation:
+``physics_steps_per_s`` (the simulator alone; on MJX the env step, which is nearly all
+physics), ``control_steps_per_s`` (the jitted env step: physics + observation + reward +
+contact flag + resets, under small random actions, the DESIGN.md protocol) and
+``ppo_samples_per_s`` (whole training iterations: rollout + GAE + epochs x minibatches of
+updates). On the native backend each row is measured at 1 thread and at all threads.
+Results go to ``results/bench/<card>.json`` (GPU) or ``results/bench/cpu-<N>core.json``
+with the command, commit, machine and versions.
 """
 
 from __future__ import annotations
@@ -28,10 +32,19 @@ def _device_memory() -> dict:
     return {k: int(stats[k]) for k in ("peak_bytes_in_use", "bytes_limit") if k in stats}
 
 
-def bench_physics(env, num_envs: int, steps: int, seed: int = 0) -> dict:
-    """Control steps of ``num_envs`` envs under small random actions; returns rates and compile time."""
+def _timed_variants(env, thread_counts, timed) -> list[dict]:
+    """``timed()`` once per thread count (native: the physics pool swapped, nothing recompiled), else once."""
+    rows = []
+    for threads in thread_counts or [None]:
+        if threads is not None:
+            env.set_threads(threads)
+        rows.append({"threads": threads, **timed()})
+    return rows
+
+
+def bench_physics(env, num_envs: int, steps: int, seed: int = 0, thread_counts=None) -> list[dict]:
+    """Control steps of ``num_envs`` envs under small random actions: rates (one row per thread count) and compile time."""
     import jax
-    import jax.numpy as jnp
 
     reset = jax.jit(jax.vmap(env.reset))
     step = jax.jit(jax.vmap(env.step))
@@ -52,21 +65,19 @@ def bench_physics(env, num_envs: int, steps: int, seed: int = 0) -> dict:
     state, _ = run(state, key)
     jax.block_until_ready(state.obs)
     compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    state, nans = run(state, jax.random.fold_in(key, 1))
-    jax.block_until_ready(state.obs)
-    wall = time.perf_counter() - t0
-    control = num_envs * steps / wall
-    return {
-        "num_envs": num_envs,
-        "control_steps_per_s": control,
-        "physics_steps_per_s": control * env.config.substeps,
-        "compile_s": compile_s,
-        "nan_resets_per_1k_env_steps": 1000.0 * float(nans) / (num_envs * steps),
-    }
+
+    def timed():
+        t0 = time.perf_counter()
+        s, nans = run(state, jax.random.fold_in(key, 1))
+        jax.block_until_ready(s.obs)
+        control = num_envs * steps / (time.perf_counter() - t0)
+        return {"num_envs": num_envs, "control_steps_per_s": control, "physics_steps_per_s": control * env.config.substeps,
+                "compile_s": compile_s, "nan_resets_per_1k_env_steps": 1000.0 * float(nans) / (num_envs * steps)}
+
+    return _timed_variants(env, thread_counts, timed)
 
 
-def bench_ppo(env, ppo_config, iterations: int) -> dict:
+def bench_ppo(env, ppo_config, iterations: int, thread_counts=None) -> list[dict]:
     """Whole PPO iterations (rollout + updates); samples/s after the first (compiling) iteration."""
     import jax
 
@@ -80,18 +91,45 @@ def bench_ppo(env, ppo_config, iterations: int) -> dict:
     ts, _, _ = it(ts)
     jax.block_until_ready(ts.step)
     compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for _ in range(iterations):
-        ts, metrics, _ = it(ts)
-    jax.block_until_ready(ts.step)
-    wall = time.perf_counter() - t0
-    return {
-        "num_envs": ppo_config.num_envs,
-        "ppo_samples_per_s": iterations * ppo_config.batch_size / wall,
-        "ppo_iteration_s": wall / iterations,
-        "ppo_compile_s": compile_s,
-        "batch_size": ppo_config.batch_size,
-    }
+    box = [ts]
+
+    def timed():
+        t0 = time.perf_counter()
+        for _ in range(iterations):
+            box[0], _, _ = it(box[0])
+        jax.block_until_ready(box[0].step)
+        wall = time.perf_counter() - t0
+        return {"num_envs": ppo_config.num_envs, "ppo_samples_per_s": iterations * ppo_config.batch_size / wall,
+                "ppo_iteration_s": wall / iterations, "ppo_compile_s": compile_s, "batch_size": ppo_config.batch_size}
+
+    return _timed_variants(env, thread_counts, timed)
+
+
+def bench_native_physics(env, num_envs: int, steps: int, seed: int = 0, thread_counts=None) -> list[dict]:
+    """The native simulator alone (no JAX): ``steps`` control steps of ``num_envs`` envs from reset states."""
+    import jax
+    import numpy as np
+
+    from inferact.sim.slots import slot_geometry
+
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), num_envs))
+    geo = jax.vmap(lambda i, q: slot_geometry(env.objects, i, q))(state.info["layout_ids"], state.info["layout_q"])
+    qpos0, qvel0 = np.asarray(state.data.qpos, np.float64), np.asarray(state.data.qvel, np.float64)
+    mocap_pos, mocap_quat = np.asarray(geo.mocap_pos, np.float64), np.asarray(geo.mocap_quat, np.float64)
+    ids = np.asarray(state.info["layout_ids"])
+    hold = qpos0[:, 7:].copy()  # PD targets near the reference pose, plus small noise
+
+    def timed():
+        rng = np.random.default_rng(seed)
+        qpos, qvel = qpos0.copy(), qvel0.copy()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            qpos, qvel, _, _ = env.physics.step(qpos, qvel, hold + 0.1 * rng.standard_normal(hold.shape), mocap_pos, mocap_quat, ids)
+            bad = ~np.isfinite(qpos).all(axis=1)
+            qpos[bad], qvel[bad] = qpos0[bad], 0.0
+        return {"physics_only_steps_per_s": num_envs * steps * env.config.substeps / (time.perf_counter() - t0)}
+
+    return _timed_variants(env, thread_counts, timed)
 
 
 def card_name() -> str:
@@ -99,7 +137,9 @@ def card_name() -> str:
 
     d = jax.devices()[0]
     if d.platform == "cpu":
-        return "cpu"
+        from inferact.sim.config import available_threads
+
+        return f"cpu-{available_threads()}core"
     kind = d.device_kind.lower()
     for name in ("h200", "h100", "a100", "l40s", "a10g", "rtx 4090"):
         if name in kind:
@@ -107,64 +147,130 @@ def card_name() -> str:
     return kind.split()[-1]
 
 
+def cpu_model() -> str:
+    """The processor's model name (Linux /proc/cpuinfo), for the record."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or "unknown"
+
+
+def _env_counts(text: str | None, on_gpu: bool) -> list[int]:
+    if not text:
+        return [1024, 4096, 8192, 16384] if on_gpu else [64, 256]
+    try:
+        counts = [int(n) for n in text.split(",")]
+    except ValueError:
+        raise InferactError(f"--envs must be comma-separated positive integers, e.g. 64,256; got {text!r}") from None
+    if not counts or any(n < 1 for n in counts):
+        raise InferactError(f"--envs must be comma-separated positive integers, e.g. 64,256; got {text!r}")
+    return counts
+
+
+def _check_output(path: Path) -> None:
+    """Refuse an output that cannot be written, before any work starts."""
+    import os
+
+    if path.is_dir():
+        raise InferactError(f"--out {path} is a folder; give a .json file path")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise InferactError(f"cannot write {path}: {parent} is not a writable folder; pick another --out")
+
+
 def run_bench(args) -> int:
     import jax
 
     from inferact.harness.run_dir import device_string, git_state, package_versions
     from inferact.rl.tracker import TrackConfig, resolve_config, setup
+    from inferact.sim.config import EnvConfig, available_threads
 
-    env_counts = [int(n) for n in args.envs.split(",")] if args.envs else None
     on_gpu = jax.devices()[0].platform != "cpu"
-    if env_counts is None:
-        env_counts = [1024, 4096, 8192, 16384] if on_gpu else [8, 32]
-    if any(n < 1 for n in env_counts):
-        raise InferactError(f"--envs must be positive integers, got {args.envs}")
-    cfg = resolve_config(TrackConfig(motions=(args.motion,), preset="paper" if on_gpu else "smoke"))
+    env_counts = _env_counts(args.envs, on_gpu)
+    for name in ("steps", "ppo_iterations", "iterations", "ls_iterations"):
+        if getattr(args, name) < 1:
+            raise InferactError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    backend = EnvConfig(backend=args.backend).resolved().backend
+    preset = args.preset or ("paper" if backend == "mjx" and on_gpu else "cpu" if backend == "native" else "smoke")
+    out = Path(args.out) if args.out else Path("results/bench") / f"{card_name()}.json"
+    _check_output(out)
+    cfg = resolve_config(TrackConfig(motions=(args.motion,), preset=preset, env=EnvConfig(backend=backend)))
     env_cfg = dataclasses.replace(cfg.env, solver_iterations=args.iterations, ls_iterations=args.ls_iterations)
     cfg = dataclasses.replace(cfg, env=env_cfg)
     st = setup(cfg)
-    env = st.env()
+    all_threads = available_threads()
+    thread_counts = sorted({1, all_threads}) if backend == "native" else [None]
+    env = st.env(env_cfg)
     rows = []
     for n in env_counts:
-        row = bench_physics(env, n, args.steps)
+        counts = thread_counts if backend == "native" else None
+        merged = [{"backend": backend, **r} for r in bench_physics(env, n, args.steps, thread_counts=counts)]
+        if backend == "native":
+            for row, extra in zip(merged, bench_native_physics(env, n, args.steps, thread_counts=counts)):
+                row["control_steps_physics_per_s"] = row["physics_steps_per_s"]  # physics steps inside env steps
+                row["physics_steps_per_s"] = extra["physics_only_steps_per_s"]
         if not args.no_ppo:
             ppo_cfg = dataclasses.replace(cfg.ppo, num_envs=n)
-            row.update(bench_ppo(env, ppo_cfg, args.ppo_iterations))
-        row.update(_device_memory())
-        rows.append(row)
-        print(json.dumps(row), flush=True)
-    best = max(rows, key=lambda r: r["physics_steps_per_s"])
+            for row, extra in zip(merged, bench_ppo(env, ppo_cfg, args.ppo_iterations, thread_counts=counts)):
+                row.update({k: v for k, v in extra.items() if k != "threads"})
+        for row in merged:
+            row.update(_device_memory())
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    best = max(rows, key=lambda r: r["control_steps_per_s"])
     record = {
         "command": " ".join(["inferact", *sys.argv[1:]]) if sys.argv else "inferact bench",
         "device": device_string(),
         "card": card_name(),
+        "backend": backend,
+        "machine": {"cpu_model": cpu_model(), "cores": all_threads},
         "commit": git_state().get("commit"),
+        "dirty": git_state().get("dirty"),
         "versions": package_versions(),
+        "preset": preset,
         "scene": {"motion": st.names[0], "layout": [s.object for s in st.layouts[0].slots],
                   "solver_iterations": env_cfg.solver_iterations, "ls_iterations": env_cfg.ls_iterations,
                   "substeps": env_cfg.substeps, "contact_pairs": int(env.mj_model.npair)},
+        "ppo": {"unroll_length": cfg.ppo.unroll_length, "num_minibatches": cfg.ppo.num_minibatches,
+                "update_epochs": cfg.ppo.update_epochs, "hidden_sizes": list(cfg.ppo.network.hidden_sizes)},
         "num_envs": best["num_envs"],
-        "physics_steps_per_s": best["physics_steps_per_s"],
+        "threads": best["threads"],
+        "physics_steps_per_s": max(r["physics_steps_per_s"] for r in rows),
+        "control_steps_per_s": best["control_steps_per_s"],
         "ppo_samples_per_s": max((r.get("ppo_samples_per_s", 0.0) for r in rows), default=0.0),
         "compile_s": best["compile_s"],
         "rows": rows,
     }
-    out = Path(args.out) if args.out else Path("results/bench") / f"{card_name()}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(record, indent=2))
-    print(f"best: {best['physics_steps_per_s'] / 1e3:.0f}k physics steps/s at {best['num_envs']} envs; "
-          f"PPO {record['ppo_samples_per_s'] / 1e3:.0f}k samples/s -> {out}")
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(json.dumps(record, indent=2))
+    tmp.replace(out)
+    print(f"best: {record['physics_steps_per_s'] / 1e3:.0f}k physics steps/s, {best['control_steps_per_s'] / 1e3:.1f}k control "
+          f"steps/s at {best['num_envs']} envs; PPO {record['ppo_samples_per_s'] / 1e3:.1f}k samples/s -> {out}")
     return 0
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="physics and PPO throughput vs number of envs (writes results/bench/<card>.json)")
+    p = sub.add_parser("bench", help="physics, env-step and PPO throughput vs number of envs (writes results/bench/)",
+                       description="Measure simulator steps/s, env control steps/s (with observation and reward) and "
+                                   "end-to-end PPO samples/s at each env count, after compilation.")
+    p.add_argument("--backend", default="auto", choices=("auto", "native", "mjx"),
+                   help="physics backend (auto: MJX where JAX sees a GPU, else native MuJoCo)")
     p.add_argument("--motion", default="proc:sit:0.45", help="clip to track (its implied chair fills the slot)")
-    p.add_argument("--envs", help="comma-separated env counts (default: 1024,4096,8192,16384 on GPU, 8,32 on CPU)")
+    p.add_argument("--envs", help="comma-separated env counts (default: 1024,4096,8192,16384 on GPU, 64,256 on CPU)")
     p.add_argument("--steps", type=int, default=100, help="timed control steps per env count")
     p.add_argument("--ppo-iterations", type=int, default=5, help="timed PPO iterations per env count")
-    p.add_argument("--iterations", type=int, default=2, help="Newton solver iterations")
-    p.add_argument("--ls-iterations", type=int, default=4, help="line-search iterations")
-    p.add_argument("--no-ppo", action="store_true", help="physics only")
-    p.add_argument("--out", help="output JSON (default results/bench/<card>.json)")
+    p.add_argument("--preset", choices=("smoke", "cpu", "paper"),
+                   help="PPO preset whose networks and batch shape are timed (default: paper on GPU, cpu on native)")
+    p.add_argument("--iterations", type=int, default=4, help="Newton solver iterations (env default 4)")
+    p.add_argument("--ls-iterations", type=int, default=6, help="line-search iterations (env default 6)")
+    p.add_argument("--no-ppo", action="store_true", help="physics and env steps only")
+    p.add_argument("--out", help="output JSON (default results/bench/<card>.json, cpu-<N>core.json on a CPU)")
     p.set_defaults(func=run_bench)

@@ -142,3 +142,35 @@ def load_checkpoint(path: str | Path, template: Any) -> Any:
         raise InferactError(f"checkpoint {path} holds values this run does not have ({extra}...); "
                             "it was written by a different network/env setup")
     return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+def load_model_params(path: str | Path, networks) -> Any:
+    """Only the policy, critic and observation normaliser of a checkpoint, as ``ModelParams``.
+
+    Needs no env: this is how a policy trained on one physics backend is evaluated on the other
+    (their env states differ, their networks do not)."""
+    from inferact.rl.networks import ModelParams
+    from inferact.rl.normalizer import init_normalizer
+
+    policy, value = networks.init(jax.random.PRNGKey(0))
+    template = {"policy_params": policy, "value_params": value, "normalizer": init_normalizer(networks.observation_size)}
+    path = Path(path)
+    try:
+        meta = json.loads((path / "manifest.json").read_text())
+        stored = np.load(path / "state.npz", allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
+    entries = {e["key"]: e for e in meta["leaves"]}
+    out = {}
+    with stored:
+        for field, sub in template.items():
+            named, treedef = _flatten(sub)
+            leaves = []
+            for key, leaf in named:
+                entry = entries.get(f".{field}{key}")
+                if entry is None or tuple(entry["shape"]) != tuple(np.shape(leaf)):
+                    raise InferactError(f"checkpoint {path} does not hold a {field} matching this network ({key}); "
+                                        "evaluate it with the run's own config")
+                leaves.append(jnp.asarray(stored[entry["name"]]))
+            out[field] = jax.tree_util.tree_unflatten(treedef, leaves)
+    return ModelParams(normalizer=out["normalizer"], policy=out["policy_params"], value=out["value_params"])

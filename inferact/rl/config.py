@@ -230,11 +230,23 @@ def paper_config(**changes) -> PPOConfig:
     return base.replace(**changes)
 
 
-PRESETS = {"smoke": smoke_config, "paper": paper_config}
+def cpu_config(**changes) -> PPOConfig:
+    """Real learning on a few CPU cores over the native MuJoCo backend: the paper's networks, 256 envs
+    x 32 steps = 8192 samples per iteration, 4 minibatches of 2048, 5 epochs; a larger step size than
+    the GPU preset's for the 32x smaller batch."""
+    base = PPOConfig(
+        num_envs=256, unroll_length=32, num_minibatches=4, update_epochs=5,
+        learning_rate=2e-4, num_timesteps=50_000_000, log_interval=2, checkpoint_interval=10,
+        network=NetworkConfig(),
+    )
+    return base.replace(**changes)
+
+
+PRESETS = {"smoke": smoke_config, "cpu": cpu_config, "paper": paper_config}
 
 
 def preset(name: str, **changes) -> PPOConfig:
-    """The named preset (``smoke`` or ``paper``) with optional field overrides."""
+    """The named preset (``smoke``, ``cpu`` or ``paper``) with optional field overrides."""
     if name not in PRESETS:
         raise InferactError(f"unknown PPO preset {name!r}; use one of {', '.join(PRESETS)}")
     return PRESETS[name](**changes)

@@ -36,7 +36,8 @@ def build_config(args) -> "TrackConfig":
     cfg = TrackConfig(motions=tuple(args.motion), layout=args.layout, crop=args.crop, preset=args.preset, seed=args.seed)
     cfg = resolve_config(cfg)
     cfg = apply_overrides(cfg, args.set or [])
-    cfg = dataclasses.replace(cfg, env=cfg.env.resolved())  # 'auto' made concrete: the run records what ran is not None:
+    cfg = dataclasses.replace(cfg, env=cfg.env.resolved())  # 'auto' made concrete: the run records what ran
+    if args.minutes is not None:
         if not args.minutes > 0:
             raise InferactError(f"--minutes must be > 0, got {args.minutes}")
         cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, max_train_seconds=60.0 * args.minutes))
@@ -85,7 +86,7 @@ def cmd_eval(args) -> int:
 
     if not args.rollouts >= 1:
         raise InferactError(f"--rollouts must be >= 1, got {args.rollouts}")
-    result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts))
+    result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts), backend=args.backend)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -104,7 +105,8 @@ def register(sub) -> None:
                    help="motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45")
     t.add_argument("--layout", default="auto", help="'auto' (the object each motion implies), 'none', or a layout JSON for every clip")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
-    t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
+    t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"),
+                   help="smoke: a 2-core CPU in minutes; cpu: real learning on a few cores (native backend); paper: GPU scale")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", help="run folder (default runs/track/tracker/<motions>/s<seed>)")
     t.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
@@ -115,5 +117,7 @@ def register(sub) -> None:
     e = s.add_parser("eval", help="evaluate a run's latest checkpoint (tracking score, success)")
     e.add_argument("run_dir")
     e.add_argument("--rollouts", type=int, default=16, help="perturbed rollouts per clip")
-    e.add_argument("--json", action="store_true")
+    e.add_argument("--json", action="store_true", help="print the full result as JSON")
+    e.add_argument("--backend", choices=("auto", "native", "mjx"),
+                   help="physics backend to evaluate on (default: the run's); a policy trained on one runs on the other")
     e.set_defaults(func=cmd_eval)

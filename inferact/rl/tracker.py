@@ -39,7 +39,7 @@ class TrackConfig:
     fps: float = 30.0
     """Control rate the motions are resampled to."""
     preset: str = "smoke"
-    """PPO preset: smoke (2-core CPU, minutes) or paper (GPU scale)."""
+    """PPO preset: smoke (2-core CPU, minutes), cpu (real learning on a few cores, native backend) or paper (GPU scale)."""
     seed: int = 0
     """Seed of training (and of the run folder name)."""
     eval_interval: int = 20
@@ -57,12 +57,15 @@ def resolve_config(config: TrackConfig) -> TrackConfig:
     from inferact.scene.catalogue import builtin_objects
 
     ppo = ppo_preset(config.preset)
+    env = config.env.resolved()
     if config.preset == "smoke":
         # On the 2-core CPU, XLA:CPU stalls (idle threads, never returns) executing a PPO
-        # iteration of the MJX env at 32 envs; 4-8 envs run. The smoke tracker stays there.
-        ppo = ppo.replace(num_envs=8, unroll_length=8, num_minibatches=2, update_epochs=2, num_timesteps=8 * 8 * 10)
+        # iteration of the MJX env at 32 envs; 4-8 envs run. The native backend's physics runs
+        # outside XLA and takes 32.
+        n = 32 if env.backend == "native" else 8
+        ppo = ppo.replace(num_envs=n, unroll_length=8, num_minibatches=2, update_epochs=2, num_timesteps=n * 8 * 10)
     network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=len(builtin_objects()))
-    return dataclasses.replace(config, env=config.env.resolved(), ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
+    return dataclasses.replace(config, env=env, ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
 
 
 # ---- inputs --------------------------------------------------------------------------------------
@@ -290,10 +293,9 @@ def write_learning_curve(run_dir: Path) -> Path:
     return path
 
 
-def evaluate_run(run_dir: Path, eval_config: EvalConfig | None = None) -> tuple[dict, EvalReport]:
-    """Re-evaluate the latest checkpoint of a tracker run folder."""
+def evaluate_run(run_dir: Path, eval_config: EvalConfig | None = None, backend: str | None = None) -> tuple[dict, EvalReport]:
+    """Re-evaluate the latest checkpoint of a tracker run folder (on ``backend``, default the run's)."""
     from inferact.rl.networks import make_ppo_networks
-    from inferact.rl.ppo import init_train_state
 
     config_path = run_dir / "config.json"
     if not config_path.exists():
@@ -304,13 +306,15 @@ def evaluate_run(run_dir: Path, eval_config: EvalConfig | None = None) -> tuple[
         raise InferactError(f"{run_dir} has no checkpoint yet; train first (inferact track train ... --out {run_dir})")
     if eval_config is not None:
         cfg = dataclasses.replace(cfg, eval=eval_config)
+    trained_on = cfg.env.backend
+    if backend is not None:
+        cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, backend=backend).resolved())
     st = setup(cfg)
-    env = st.env()
-    networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
-    template = init_train_state(env, networks, cfg.ppo)
-    ts = ckpt.load_checkpoint(latest, template)
-    report = evaluate(st.env(eval_env_config(cfg.env, cfg.eval)), networks, ts.model_params, st.names, cfg.eval)
-    return {"checkpoint": str(latest), **report.to_dict()}, report
+    eval_env = st.env(eval_env_config(cfg.env, cfg.eval))
+    networks = make_ppo_networks(cfg.ppo.network, eval_env.observation_size, eval_env.action_size, cfg.ppo.obs_clip)
+    params = ckpt.load_model_params(latest, networks)
+    report = evaluate(eval_env, networks, params, st.names, cfg.eval)
+    return {"checkpoint": str(latest), "trained_backend": trained_on, "backend": cfg.env.backend, **report.to_dict()}, report
 
 
 def config_to_dict(config: TrackConfig) -> dict:

@@ -52,6 +52,13 @@ class NativeTrackingEnv(TrackingEnvBase):
         self.physics = NativePhysics(self.world, self.objects, config.substeps, config.contact_distance, self.threads)
         self.mj_model = self.physics.model
 
+    def set_threads(self, threads: int) -> None:
+        """Use ``threads`` physics threads from now on (host side only: compiled programs stay valid)."""
+        old = self.physics
+        self.physics = NativePhysics(self.world, self.objects, self.config.substeps, self.config.contact_distance, int(threads))
+        self.threads = int(threads)
+        old.close()
+
     # ---- host callbacks (numpy in, numpy out; pure in their inputs) ------------------------------
     def _host_step(self, qpos, qvel, target, mocap_pos, mocap_quat, ids):
         q, lead = _flat(qpos, 1)

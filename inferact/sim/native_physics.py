@@ -12,11 +12,12 @@ What comes from MuJoCo itself:
   are read after each ``mj_step``, i.e. at the state *before* integration (one substep
   stale, as ``xpos`` after ``mjx.step``), so they serve the stale-free check in the tests,
   not the observation.
-* the contact flag c_t: one ``distance`` sensor per (humanoid geom paired with the
-  furniture, slot), the signed distance from that geom to the slot's boxes (MuJoCo's own
-  ``mj_geomDistance``), cut off at 0: a pair counts when it is below ``contact_distance``
-  (<= 0, touching), the same test as MJX's over those pairs. Like MJX's ``d.contact`` after
-  ``mjx.step``, a substep's sensor describes the state that substep started from.
+* the contact flag c_t: one ``contact`` sensor per slot (humanoid subtree vs the slot's
+  body: the count of MuJoCo's own contacts between them and the smallest distance), so a
+  slot counts when it has a contact deeper than ``contact_distance`` (<= 0: touching), the
+  same test as MJX's over the same pairs. Like MJX's ``d.contact`` after ``mjx.step``, a
+  substep's sensor describes the state that substep started from. (Distance sensors per
+  humanoid geom would measure the same and cost a quarter of the physics step.)
 
 Per-env layouts: MuJoCo's rollout takes one MjModel per env (same sizes), so each distinct
 tuple of slot object ids gets its own model copy with those boxes (cached); the placement
@@ -44,18 +45,17 @@ _BODIES = slice(1, 1 + sk.NUM_BODIES)  # MuJoCo body 0 is the world
 MAX_CACHED_MODELS = 512
 
 
-def sensor_xml(num_slots: int, contact_geoms: tuple[str, ...]) -> str:
-    """framepos of every humanoid body, then per slot one distance sensor per furniture-contact geom
-    (cutoff 0: only touching pairs are measured, separated ones read 0)."""
+def sensor_xml(num_slots: int) -> str:
+    """framepos of every humanoid body, then per slot a contact sensor: [number of contacts, smallest distance]."""
     rows = [f'<framepos name="pos_{b}" objtype="xbody" objname="{b}"/>' for b in sk.BODY_NAMES]
-    rows += [f'<distance name="dist_{g}_slot{s}" geom1="{g}" body2="slot{s}" cutoff="0"/>'
-             for s in range(num_slots) for g in contact_geoms]
+    rows += [f'<contact name="contact_slot{s}" subtree1="{sk.BODY_NAMES[0]}" body2="slot{s}" num="1" '
+             f'data="found dist" reduce="mindist"/>' for s in range(num_slots)]
     return "<sensor>" + "".join(rows) + "</sensor>"
 
 
 def native_model(world: World) -> mujoco.MjModel:
     """The world's model plus the sensors above; physics options exactly as the MJX model's."""
-    sensors = sensor_xml(world.num_slots, world.object_pair_geoms)
+    sensors = sensor_xml(world.num_slots)
     model = mujoco.MjModel.from_xml_string(world.xml.replace("</mujoco>", sensors + "</mujoco>"))
     # A blow-up must reach the env as NaN (reset there and counted in metrics['nan_resets'], as
     # on MJX), not be papered over by MuJoCo's silent reset to the model's default pose.
@@ -83,7 +83,9 @@ class NativePhysics:
         self.ncontrol = mujoco.mj_stateSize(self.model, _CONTROL)
         self._nq, self._nv, self._nu = self.model.nq, self.model.nv, self.model.nu
         self.contact_distance = float(contact_distance)
-        self._distance_cols = np.arange(3 * sk.NUM_BODIES, self.model.nsensordata)
+        first = 3 * sk.NUM_BODIES  # after the framepos sensors: per slot (found, dist)
+        self._found_cols = np.arange(first, self.model.nsensordata, 2)
+        self._dist_cols = self._found_cols + 1
 
     # ---- layouts ---------------------------------------------------------------------------
     def model_for(self, ids: tuple[int, ...]) -> mujoco.MjModel:
@@ -125,7 +127,8 @@ class NativePhysics:
         final = state[:, -1]
         qpos1 = final[:, 1:1 + self._nq]
         qvel1 = final[:, 1 + self._nq:1 + self._nq + self._nv]
-        touched = (sensors[:, :, self._distance_cols] < self.contact_distance).any(axis=(1, 2))
+        hit = (sensors[:, :, self._found_cols] > 0) & (sensors[:, :, self._dist_cols] < self.contact_distance)
+        touched = hit.any(axis=(1, 2))
         return qpos1, qvel1, self.kinematics(qpos1), touched
 
     def kinematics(self, qpos, mask=None):
