@@ -46,6 +46,31 @@ def test_rerun_same_command_is_skipped_and_changed_config_refused(run_dir, capsy
     assert "different config" in err and err.count("\n") == 1
 
 
+def test_run_records_the_physics_backend(run_dir):
+    config = json.loads((run_dir / "config.json").read_text())
+    meta = json.loads((run_dir / "meta.json").read_text())
+    assert config["env"]["backend"] == "native"  # 'auto' on a CPU, made concrete before it is recorded
+    assert meta["backend"] == "native" and meta["threads"] >= 1
+
+
+@pytest.mark.slow
+def test_policy_trained_on_native_evaluates_on_mjx(run_dir, capsys):
+    """Policy portability: the same checkpoint through the other physics backend (MJX on XLA:CPU)."""
+    assert main(["track", "eval", str(run_dir), "--json", "--rollouts", "1", "--backend", "mjx"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["trained_backend"] == "native" and report["backend"] == "mjx"
+    assert 0.0 <= report["clips"][0]["tracking_score"] <= 1.0
+
+
+@pytest.mark.parametrize("override, message", [("env.backend=bogus", "env.backend must be one of"),
+                                               ("env.threads=0", "env.threads must be a positive integer")])
+def test_bad_backend_settings_are_one_line_errors(tmp_path, capsys, override, message):
+    rc = main(["track", "train", "--motion", "proc:sit:0.45", "--out", str(tmp_path / "r"), "--set", *TINY, override])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and err.count("\n") == 1, err
+    assert not (tmp_path / "r").exists()  # refused before anything was written or compiled
+
+
 def test_eval_reports_per_clip_json(run_dir, capsys):
     assert main(["track", "eval", str(run_dir), "--json", "--rollouts", "2"]) == 0
     report = json.loads(capsys.readouterr().out)

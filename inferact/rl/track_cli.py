@@ -121,3 +121,6 @@ def register(sub) -> None:
     e.add_argument("--backend", choices=("auto", "native", "mjx"),
                    help="physics backend to evaluate on (default: the run's); a policy trained on one runs on the other")
     e.set_defaults(func=cmd_eval)
+    from inferact.rl.track_publish import register_publish
+
+    register_publish(s)
