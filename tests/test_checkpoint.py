@@ -77,3 +77,31 @@ def test_keep_latest_k_and_mismatch_errors(tmp_path):
     assert np.array_equal(np.asarray(loaded.env_state.obs), np.asarray(ts.env_state.obs))
     with pytest.raises(InferactError, match="cannot read checkpoint"):
         ckpt.load_checkpoint(tmp_path / "missing", ts)
+
+
+def test_checkpoint_with_the_pre_brax_normaliser_loads(tmp_path):
+    from inferact.rl.normalizer import normalizer_count, update_normalizer
+
+    cfg = _config(num_envs=8)
+    nets = make_ppo_networks(cfg.network, ENV.observation_size, ENV.action_size)
+    ts = init_train_state(ENV, nets, cfg)
+    obs = np.random.default_rng(0).normal(2.0, 3.0, size=(40, ENV.observation_size)).astype(np.float32)
+    ts = ts.replace(normalizer=update_normalizer(ts.normalizer, obs))
+    path = ckpt.save_checkpoint(tmp_path, ts, cfg)
+    # Rewrite it as the old format stored it: count (float32), mean, m2.
+    meta = json.loads((path / "manifest.json").read_text())
+    arrays = dict(np.load(path / "state.npz"))
+    old = [e for e in meta["leaves"] if not e["key"].startswith(".normalizer.") or e["key"] == ".normalizer.mean"]
+    arrays["leaf_old_count"] = np.asarray(40.0, np.float32)
+    arrays["leaf_old_m2"] = np.asarray(ts.normalizer.summed_variance)
+    old += [{"key": ".normalizer.count", "name": "leaf_old_count", "shape": [], "dtype": "float32", "prng_key": False},
+            {"key": ".normalizer.m2", "name": "leaf_old_m2", "shape": [ENV.observation_size], "dtype": "float32",
+             "prng_key": False}]
+    meta["leaves"] = old
+    (path / "manifest.json").write_text(json.dumps(meta))
+    np.savez(path / "state.npz", **arrays)
+    loaded = ckpt.load_checkpoint(path, init_train_state(ENV, nets, cfg))
+    assert float(normalizer_count(loaded.normalizer)) == 40.0
+    for name in ("mean", "std", "summed_variance"):
+        np.testing.assert_allclose(np.asarray(getattr(loaded.normalizer, name)),
+                                   np.asarray(getattr(ts.normalizer, name)), rtol=1e-6)

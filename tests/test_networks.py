@@ -10,7 +10,7 @@ import pytest
 from inferact.errors import InferactError
 from inferact.rl.config import NetworkConfig
 from inferact.rl.networks import ModelParams, ObservationEncoder, make_inference_fn, make_ppo_networks, object_rows
-from inferact.rl.normalizer import init_normalizer, normalize, normalizer_variance, update_normalizer
+from inferact.rl.normalizer import init_normalizer, normalize, normalizer_count, normalizer_variance, update_normalizer
 
 SMALL = NetworkConfig(proprio_dim=5, ref_dim=3, num_slots=2, num_objects=4, embed_dim=6,
                       hidden_sizes=(16, 8), action_std=math.exp(-2.9))
@@ -108,7 +108,7 @@ def test_normaliser_matches_numpy_mean_and_var():
     state = update_normalizer(init_normalizer(4), jnp.asarray(a))
     state = update_normalizer(state, jnp.asarray(b))
     both = np.concatenate([a.reshape(-1, 4), b], axis=0).astype(np.float64)
-    assert float(state.count) == both.shape[0]
+    assert float(normalizer_count(state)) == both.shape[0]
     np.testing.assert_allclose(state.mean, both.mean(axis=0), rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(normalizer_variance(state), both.var(axis=0), rtol=1e-4)
     z = normalize(state, jnp.asarray(both, jnp.float32), clip=100.0)
@@ -118,9 +118,9 @@ def test_normaliser_matches_numpy_mean_and_var():
     poisoned = jnp.asarray(np.concatenate([b, [[np.nan, 1, 2, 3], [np.inf, 0, 0, 0]]]).astype(np.float32))
     clean = update_normalizer(init_normalizer(4), jnp.asarray(b))
     dirty = update_normalizer(init_normalizer(4), poisoned)
-    assert float(dirty.count) == b.shape[0]
+    assert float(normalizer_count(dirty)) == b.shape[0]
     np.testing.assert_allclose(dirty.mean, clean.mean, rtol=1e-6)
-    np.testing.assert_allclose(dirty.m2, clean.m2, rtol=1e-5)
+    np.testing.assert_allclose(dirty.summed_variance, clean.summed_variance, rtol=1e-5)
     # Before any update the normaliser is the identity; clipping applies.
     fresh = init_normalizer(4)
     np.testing.assert_allclose(normalize(fresh, jnp.array([1.0, -2.0, 9.0, -9.0]), clip=5.0), [1.0, -2.0, 5.0, -5.0])

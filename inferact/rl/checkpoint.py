@@ -8,6 +8,9 @@ under a temporary name and renamed, so a crash never leaves a half checkpoint
 as the latest. Loading fills a template train state of the same structure (the
 freshly initialised one), which keeps the code independent of the env's state
 type; if the env state was not saved the template's (freshly reset) one is kept.
+Checkpoints written before the observation normaliser became brax's running
+statistics (leaves ``count``/``mean``/``m2``) are converted on load.
+Not brax.io.model: that pickles the params alone, with no shape check and no env state.
 """
 
 from __future__ import annotations
@@ -104,6 +107,26 @@ def read_checkpoint_config(path: str | Path) -> PPOConfig:
         raise InferactError(f"cannot read {path / 'config.json'} ({exc}); point at a checkpoint folder written by inferact") from None
 
 
+def _convert_legacy_normalizer(entries: dict, stored: Any, wanted: set[str]) -> dict[str, np.ndarray]:
+    """brax running-statistics leaves for each old ``<prefix>.count/.mean/.m2`` normaliser.
+
+    Pops the old ``count`` and ``m2`` entries from ``entries`` (``mean`` keeps its name).
+    """
+    out = {}
+    for key in [k for k in entries if k.endswith(".m2")]:
+        prefix = key[:-len(".m2")]
+        if prefix + ".summed_variance" not in wanted or prefix + ".count" not in entries:
+            continue
+        m2 = np.asarray(stored[entries.pop(key)["name"]], np.float32)
+        count = int(np.asarray(stored[entries.pop(prefix + ".count")["name"]]))
+        std = np.clip(np.sqrt(m2 / count), 1e-4, 1e6) if count > 0 else np.ones_like(m2)
+        out.update({prefix + ".summed_variance": m2, prefix + ".std": std.astype(np.float32),
+                    prefix + ".count.hi": np.asarray(count >> 32, np.uint32),
+                    prefix + ".count.lo": np.asarray(count & 0xFFFFFFFF, np.uint32),
+                    prefix + ".std_eps": np.zeros((), np.float32)})
+    return out
+
+
 def load_checkpoint(path: str | Path, template: Any) -> Any:
     """A train state shaped like ``template`` with the leaves stored at ``path``.
 
@@ -120,15 +143,19 @@ def load_checkpoint(path: str | Path, template: Any) -> Any:
     named, treedef = _flatten(template)
     leaves = []
     with stored:
+        converted = _convert_legacy_normalizer(entries, stored, {key for key, _ in named})
         for key, leaf in named:
             entry = entries.pop(key, None)
-            if entry is None:
+            if entry is None and key in converted:
+                value = converted[key]
+            elif entry is None:
                 if key.startswith(_ENV_PREFIX) and not meta["env_state_saved"]:
                     leaves.append(leaf)
                     continue
                 raise InferactError(f"checkpoint {path} has no value for {key}; it was written by a different "
                                     "network/env setup, so start a fresh run or use matching settings")
-            value = stored[entry["name"]]
+            else:
+                value = stored[entry["name"]]
             want = np.asarray(jax.random.key_data(leaf)) if _is_key(leaf) else leaf
             want_shape, want_dtype = tuple(np.shape(want)), str(np.asarray(want).dtype) if not hasattr(want, "dtype") else str(want.dtype)
             if tuple(value.shape) != want_shape or str(value.dtype) != want_dtype:
