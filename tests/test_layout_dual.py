@@ -6,6 +6,7 @@ import json
 import pytest
 
 from inferact.cli import main
+from inferact.harness.tensorboard_log import read_events
 from inferact.scene.layout_io import load_layout
 
 OUTPUTS = ("generator.json", "layout.json", "pseudo_labels.csv", "metrics.jsonl", "learning_curve.csv", "summary.json",
@@ -39,6 +40,17 @@ def test_smoke_run_writes_every_output(run_dir):
     assert "window" in kinds and "frame_value" in kinds and "train" in kinds
     curve = (run_dir / "learning_curve.csv").read_text().splitlines()
     assert curve[0].startswith("iteration,env_steps") and len(curve) >= 2
+    # TensorBoard: the same window scalars beside the CSV, plus PPO's losses and the frame value updates.
+    events = read_events(run_dir / "tensorboard" / "events.out.tfevents.inferact")
+    rows = list(csv.DictReader(curve))
+    name = rows[0]["motion"]
+    for metric in ("tracking_score", "generator_return", "top_object_prob", "top_placement_x", "top_placement_yaw"):
+        assert f"window/{metric}/{name}" in events, metric
+    assert [s for s, _ in events[f"window/tracking_score/{name}"]] == [int(r["env_steps"]) for r in rows]
+    assert [round(v, 5) for _, v in events[f"window/tracking_score/{name}"]] == pytest.approx(
+        [float(r["tracking_score"]) for r in rows], abs=1e-5)
+    assert "train/loss/policy" in events and "train/samples_per_s" in events
+    assert any(tag.startswith("frame_value/") for tag in events)
     summary = json.loads((run_dir / "summary.json").read_text())
     for key in ("motion", "variant", "seed", "top_object", "top_object_prob", "support_height", "placement", "gt_placement",
                 "gt_support_height", "success", "tracking_score", "train_minutes", "device", "commit"):

@@ -37,6 +37,20 @@ def test_train_writes_every_output(run_dir):
     assert any((run_dir / "checkpoints").iterdir())
 
 
+def test_train_writes_a_tensorboard_event_file_with_the_curve_scalars(run_dir):
+    from inferact.harness.tensorboard_log import read_events
+
+    events = read_events(run_dir / "tensorboard" / "events.out.tfevents.inferact")
+    last = (run_dir / "learning_curve.csv").read_text().splitlines()[-1].split(",")
+    steps, motion, score, success = int(last[0]), last[2], float(last[3]), float(last[4])
+    assert events[f"eval/tracking_score/{motion}"][-1] == (steps, pytest.approx(score, abs=1e-4))
+    assert events[f"eval/success_rate/{motion}"][-1] == (steps, pytest.approx(success, abs=1e-4))
+    for tag in ("eval/tracking_score", "eval/success_rate", "train/loss/policy", "train/loss/value", "train/samples_per_s"):
+        assert tag in events, tag
+    assert any(tag.startswith("train/env/") or tag.startswith("train/rollout/") for tag in events)
+    assert sorted(p.name for p in (run_dir / "tensorboard").iterdir()) == ["events.out.tfevents.inferact"]
+
+
 def test_rerun_same_command_is_skipped_and_changed_config_refused(run_dir, capsys):
     base = ["track", "train", "--motion", "proc:sit:0.45", "--out", str(run_dir), "--quiet", "--set"]
     assert main(base + TINY) == 0

@@ -347,6 +347,7 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     """Run (or continue) the dual optimisation in ``run_dir``; writes every output and returns the summary."""
     from tqdm import tqdm
 
+    from inferact.harness.tensorboard_log import write_events
     from inferact.layout import outputs
     from inferact.rl.ppo import train
 
@@ -391,6 +392,7 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
                    "train_seconds": prior_time["train_seconds"] + time.perf_counter() - start,
                    **_host(record, names), **outputs.top_objects(S, st)}
             _append_jsonl(metrics_path, rec)
+            write_events(run_dir, outputs.read_jsonl(metrics_path), cfg.ppo.batch_size)
             bar.set_postfix({"R": f"{np.mean(list(rec['generator_return'].values())):.3f}",
                              "top": f"{next(iter(rec['top_object_prob'].values())):.2f}"})
         if not int(S.started):

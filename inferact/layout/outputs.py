@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from inferact.harness.tensorboard_log import write_events
 from inferact.layout import frame_value as fv
 from inferact.layout import generator as gen
 from inferact.scene.types import Layout, Placement, Slot
@@ -34,10 +35,16 @@ def _probs(S, st) -> np.ndarray:
 
 
 def top_objects(S, st) -> dict:
-    """Slot 0's most probable object and its probability per motion (for the learning curve)."""
+    """Slot 0's most probable object, its probability and placement mean (x, y, yaw) per motion (for the learning curve)."""
     p = _probs(S, st)[:, 0]
-    return {"top_object": {n: st.objects[int(np.argmax(p[m]))].name for m, n in enumerate(st.names)},
-            "top_object_prob": {n: float(np.max(p[m])) for m, n in enumerate(st.names)}}
+    best = np.argmax(p, axis=-1).astype(np.int32)
+    motions = jnp.arange(len(st.motions), dtype=jnp.int32)
+    slot_ids = jnp.broadcast_to(jnp.asarray(best)[:, None], (len(st.motions), st.config.env.num_slots))
+    u = gen.placement_mean(S.gen_params, motions, slot_ids, st.shape)[:, :1]
+    q = np.asarray(gen.realise(u, motions, st.frame.centre, st.frame.half_extent))[:, 0]
+    return {"top_object": {n: st.objects[int(best[m])].name for m, n in enumerate(st.names)},
+            "top_object_prob": {n: float(np.max(p[m])) for m, n in enumerate(st.names)},
+            "top_placement": {n: [float(v) for v in q[m]] for m, n in enumerate(st.names)}}
 
 
 def generator_distribution(S, st) -> dict:
@@ -102,9 +109,11 @@ def read_jsonl(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def write_learning_curve(run_dir: Path) -> Path:
-    """``learning_curve.csv`` (+ ``.png``) from the window records of ``metrics.jsonl``."""
-    windows = [r for r in read_jsonl(run_dir / "metrics.jsonl") if r.get("kind") == "window"]
+def write_learning_curve(run_dir: Path, steps_per_iteration: int | None = None) -> Path:
+    """``learning_curve.csv`` (+ ``.png``, + the TensorBoard events) from the records of ``metrics.jsonl``."""
+    records = read_jsonl(run_dir / "metrics.jsonl")
+    write_events(run_dir, records, steps_per_iteration)
+    windows = [r for r in records if r.get("kind") == "window"]
     rows = ["iteration,env_steps,train_minutes,motion,tracking_score,generator_return,track_return,prior_penalty,contact_rate,top_object,top_object_prob"]
     for r in windows:
         for name in r["generator_return"]:
@@ -187,7 +196,7 @@ def write_outputs(st, run_dir: Path, S, networks, params, iteration: int, train_
         save_layout(layout, run_dir / "layouts" / f"{name}.json")
     save_layout(layouts[0], run_dir / "layout.json")
     write_pseudo_labels(S, st, run_dir / "pseudo_labels.csv")
-    write_learning_curve(run_dir)
+    write_learning_curve(run_dir, st.config.ppo.batch_size)
     report = evaluate_layouts(st, layouts, networks, params)
     records = summary_records(st, distribution, layouts, report, train_seconds)
     summary = {**records[0], "records": records, "iteration": iteration, "env_steps": iteration * st.config.ppo.batch_size,

@@ -18,6 +18,7 @@ import numpy as np
 
 from inferact.errors import InferactError
 from inferact.eval.tracking import EvalConfig, EvalReport, eval_env_config, evaluate
+from inferact.harness.tensorboard_log import write_events
 from inferact.motion.motion import Motion
 from inferact.rl import checkpoint as ckpt
 from inferact.rl.config import PPOConfig, preset as ppo_preset
@@ -200,6 +201,7 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
         rec = {"kind": "eval", "env_steps": env_steps, "iteration": iteration,
                "train_seconds": prior["train_seconds"] + time.perf_counter() - start, **report.to_dict()}
         _append_jsonl(metrics_path, rec)
+        write_events(run_dir, read_jsonl(metrics_path))
         last_eval.update(iteration=iteration, report=report)
         return rec
 
@@ -262,8 +264,10 @@ def make_summary(st: TrackerSetup, final_eval: dict, train_seconds: float) -> di
 
 
 def write_learning_curve(run_dir: Path) -> Path:
-    """``learning_curve.csv`` (+ ``.png``): tracking score and success per clip vs env steps, from metrics.jsonl."""
-    evals = [r for r in read_jsonl(run_dir / "metrics.jsonl") if r.get("kind") == "eval"]
+    """``learning_curve.csv`` (+ ``.png``, + the TensorBoard events): tracking score and success per clip vs env steps, from metrics.jsonl."""
+    records = read_jsonl(run_dir / "metrics.jsonl")
+    write_events(run_dir, records)
+    evals = [r for r in records if r.get("kind") == "eval"]
     path = run_dir / "learning_curve.csv"
     rows = ["env_steps,train_minutes,motion,tracking_score,success_rate"]
     for r in evals:
