@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "inferact.harness.bench",
     "baselines.summon.cli",
     "inferact.harness.suite_cli",
+    "inferact.harness.runs_cli",
 )
 
 

@@ -1,0 +1,56 @@
+"""``inferact runs list / show / diff``: the run index of :mod:`inferact.harness.runs_index` on the command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from inferact.harness import runs_index as ri
+
+
+def cmd_list(args) -> int:
+    root = Path(args.root)
+    runs = ri.index(root, ri.parse_where(args.where))
+    if args.json:
+        print(json.dumps([{"run": str(r.path), **r.row} for r in runs], indent=2))
+    elif not runs:
+        print(f"no run folders under {root}" + (" match --where" if args.where else ""))
+    else:
+        print(ri.format_table(runs, root))
+    return 0
+
+
+def cmd_show(args) -> int:
+    info = ri.read_run(Path(args.run))
+    if args.json:
+        print(json.dumps({"run": str(info.path), **info.row, "config": info.config,
+                          "segments": info.meta.get("segments", []), "metrics": info.metrics}, indent=2))
+    else:
+        print(ri.format_show(info))
+    return 0
+
+
+def cmd_diff(args) -> int:
+    d = ri.diff(ri.read_run(Path(args.run_a)), ri.read_run(Path(args.run_b)))
+    print(json.dumps(d, indent=2) if args.json else ri.format_diff(d))
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("runs", help="index of run folders: list (filter with --where), show one, diff two")
+    rs = p.add_subparsers(dest="runs_command", metavar="SUBCOMMAND", required=True)
+    ls = rs.add_parser("list", help="one row per run folder under ROOT: method, motion, seed, status, metrics, commit")
+    ls.add_argument("root", nargs="?", default="runs", help="folder holding run folders (default runs/)")
+    ls.add_argument("--where", nargs="+", metavar="KEY=VALUE",
+                    help="keep runs where every KEY (a column, or a dotted config key such as ppo.num_envs) equals VALUE")
+    ls.add_argument("--json", action="store_true", help="print the rows as JSON")
+    ls.set_defaults(func=cmd_list)
+    sh = rs.add_parser("show", help="a run's config, provenance segments and latest metrics")
+    sh.add_argument("run", help="run folder")
+    sh.add_argument("--json", action="store_true")
+    sh.set_defaults(func=cmd_show)
+    df = rs.add_parser("diff", help="config keys that differ between two runs, and the metric deltas")
+    df.add_argument("run_a")
+    df.add_argument("run_b")
+    df.add_argument("--json", action="store_true")
+    df.set_defaults(func=cmd_diff)
