@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "baselines.summon.cli",
     "inferact.harness.suite_cli",
     "inferact.harness.runs_cli",
+    "inferact.export.cli",
 )
 
 
