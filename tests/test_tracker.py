@@ -101,3 +101,24 @@ def test_cpu_stall_warning_only_for_many_envs_on_cpu(capsys):
     msg = warn_if_cpu_stall_risk(32, "cpu")
     assert msg and "ppo.num_envs=8" in msg and "\n" not in msg
     assert msg in capsys.readouterr().err
+
+
+def test_export_writes_the_controllers_rollout(run_dir, tmp_path):
+    import numpy as np
+
+    from inferact.character.kinematics import forward_kinematics
+    from inferact.export.axes import ZUP_TO_YUP
+    from inferact.export.bvh import read_bvh
+    from inferact.motion.procedural import synthesize
+
+    out = tmp_path / "export"
+    assert main(["export", str(run_dir), "--out", str(out)]) == 0
+    name = "sit_h0.45_s0"
+    assert sorted(p.name for p in out.iterdir()) == [f"{name}.bvh", f"{name}.glb", f"{name}.npz"]
+    with np.load(out / f"{name}.npz") as d:
+        sim = d["qpos"]
+    ref = synthesize("sit", 0.45).qpos
+    assert len(sim) >= 2 and not np.allclose(sim, ref[: len(sim)], atol=1e-4)  # simulated, not the reference
+    bvh = read_bvh(out / f"{name}.bvh")
+    want, _ = forward_kinematics(sim)
+    assert np.max(np.abs(bvh.positions @ ZUP_TO_YUP - want)) < 1e-3

@@ -93,3 +93,29 @@ def test_side_by_side_and_labels():
     assert labelled.max() > 100 and labelled[:24, :32].max() > 100  # white text, top-left
     with pytest.raises(InferactError, match="height"):
         side_by_side([a, [np.zeros((16, 16, 3), np.uint8)]])
+
+
+def test_labels_sit_on_a_dark_title_bar_readable_on_the_light_sky():
+    sky = np.full((240, 320, 3), 235, np.uint8)
+    out = draw_label(sky, "INFERACT w/ POSA")
+    bar = out[:14]
+    assert np.median(bar) < 90 and bar.max() > 200  # dark band, white text on it
+    assert (out[40:] == 235).all()  # the picture below the bar is untouched
+
+
+def test_default_camera_is_a_three_quarter_front_view_of_the_motion():
+    from inferact.motion.procedural import synthesize
+    from inferact.viz.render import facing_heading, front_azimuth
+
+    q = np.zeros((5, 35))
+    q[:, 2], q[:, 3], q[:, 6] = 0.9, np.cos(np.pi / 4), np.sin(np.pi / 4)  # yawed +90 deg: facing +y
+    assert facing_heading(q) == pytest.approx(np.pi / 2)
+    assert front_azimuth(q) == pytest.approx(90 + 180 + 35)  # camera looks back along -y, 35 deg to the side
+    motion = synthesize("sit", 0.45)
+    seated = int(np.argmin(motion.qpos[:, 2]))
+    w, z = motion.qpos[seated, 3], motion.qpos[seated, 6]
+    facing = np.array([1 - 2 * z * z, 2 * w * z])  # the seated pelvis' forward axis (little roll/pitch)
+    az = np.radians(front_azimuth(motion.qpos))
+    camera_side = -np.array([np.cos(az), np.sin(az)])  # where the camera stands, seen from what it looks at
+    assert camera_side @ facing / np.linalg.norm(facing) > np.cos(np.radians(45))  # in front of the sitter
+    assert CameraConfig().azimuth is None

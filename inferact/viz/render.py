@@ -39,9 +39,12 @@ class CameraConfig:
 
     mode: str = "fixed"
     """"fixed": one camera framing the whole root trajectory and all objects; "track": follows the pelvis."""
-    azimuth: float = -120.0
+    azimuth: float | None = None
     """Horizontal viewing direction in degrees (MuJoCo: the camera looks along (cos az, sin az); -90 looks along -y,
-    i.e. at the front of a character facing +y)."""
+    i.e. at the front of a character facing +y). None: a three-quarter front view of the motion, see
+    :func:`front_azimuth`."""
+    three_quarter_deg: float = 35.0
+    """With ``azimuth`` None: how far the camera stands to the side of straight in front (degrees)."""
     elevation: float = -20.0
     """Vertical angle in degrees (negative looks down)."""
     distance: float | None = None
@@ -142,6 +145,32 @@ def scene_points(qpos: np.ndarray, layout: Layout | None, objects: Mapping[str, 
     return np.concatenate(pts, axis=0)
 
 
+def facing_heading(qpos: np.ndarray, settle_m: float = 0.05) -> float:
+    """The character's facing (radians, world yaw of the pelvis' forward +x axis) while its pelvis is lowest.
+
+    Taken over the frames whose pelvis is within ``settle_m`` of its lowest height, i.e. the
+    seated or lying pose of an interaction (a chair's sitter faces away from the backrest);
+    for a motion at a constant height, over every frame.
+    """
+    qpos = np.asarray(qpos, np.float64)
+    z = qpos[:, 2]
+    w, x, y, zq = (qpos[:, 3 + i] for i in range(4))
+    # world direction of the body's +x axis, projected onto the floor
+    fx, fy = 1 - 2 * (y * y + zq * zq), 2 * (x * y + w * zq)
+    keep = z <= z.min() + settle_m
+    return float(np.arctan2(np.sum(fy[keep]), np.sum(fx[keep])))
+
+
+def front_azimuth(qpos: np.ndarray, three_quarter_deg: float = 35.0) -> float:
+    """A camera azimuth (degrees) looking at the character's front, ``three_quarter_deg`` to its side."""
+    return float(np.degrees(facing_heading(qpos)) + 180.0 + three_quarter_deg)
+
+
+def resolve_azimuth(camera: "CameraConfig", qpos: np.ndarray) -> float:
+    """The camera's azimuth, or the three-quarter front view of ``qpos`` when it is None."""
+    return float(camera.azimuth) if camera.azimuth is not None else front_azimuth(qpos, camera.three_quarter_deg)
+
+
 def fit_camera(points: np.ndarray, fovy_deg: float, aspect: float, config: CameraConfig) -> tuple[np.ndarray, float]:
     """Look-at point and distance so that the bounding sphere of ``points`` fills the narrower field of view."""
     lo, hi = points.min(0), points.max(0)
@@ -165,14 +194,21 @@ def tracking_lookat(qpos: np.ndarray, fps: float, smoothing: float) -> np.ndarra
     return out
 
 
+TITLE_BAR_RGB = (25, 30, 40)
+TITLE_BAR_ALPHA = 0.75
+
+
 def draw_label(frame: np.ndarray, text: str) -> np.ndarray:
-    """Write ``text`` into the top-left corner of an RGB frame (white with a dark outline, readable on any background)."""
-    frame = np.ascontiguousarray(frame)
-    scale = max(frame.shape[0] / 480.0, 0.35) * 0.7
-    org = (int(8 * scale / 0.7), int(24 * scale / 0.7))
+    """Write ``text`` on a dark title bar across the top of an RGB frame (white text, readable on the light sky)."""
+    frame = np.array(frame, dtype=np.uint8, copy=True)
+    scale = max(frame.shape[0] / 480.0, 0.4) * 0.7
     thick = max(1, int(round(2 * scale)))
-    cv2.putText(frame, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (20, 20, 20), thick + 2, cv2.LINE_AA)
-    cv2.putText(frame, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), thick, cv2.LINE_AA)
+    (tw, th), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, thick)
+    pad = max(3, int(round(th * 0.45)))
+    bar = min(frame.shape[0], th + base + 2 * pad)
+    band = frame[:bar].astype(np.float32)
+    frame[:bar] = (band * (1 - TITLE_BAR_ALPHA) + np.asarray(TITLE_BAR_RGB, np.float32) * TITLE_BAR_ALPHA).astype(np.uint8)
+    cv2.putText(frame, text, (pad + 2, pad + th), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), thick, cv2.LINE_AA)
     return frame
 
 
@@ -221,7 +257,7 @@ def render_motion_frames(
     data = mujoco.MjData(model)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.azimuth, cam.elevation = camera.azimuth, camera.elevation
+    cam.azimuth, cam.elevation = resolve_azimuth(camera, qpos[indices]), camera.elevation
     if camera.mode == "fixed":
         lookat, distance = fit_camera(scene_points(qpos[indices], layout, table), model.vis.global_.fovy, width / height, camera)
         lookats = np.broadcast_to(lookat, (len(qpos), 3))

@@ -26,7 +26,7 @@ from inferact.errors import InferactError
 from inferact.eval.trajectory import Trajectory
 from inferact.scene.types import Layout, ObjectSpec
 from inferact.viz.recording import REFERENCE_COLOR, SIM_COLOR, log_character, log_objects, log_series, open_recording
-from inferact.viz.render import CameraConfig, resolve_objects
+from inferact.viz.render import CameraConfig, front_azimuth, resolve_objects
 
 TRAINING_TIMELINE = "iteration"
 
@@ -156,7 +156,7 @@ def render_fixed(qpos: np.ndarray, layout: Layout | None, objects: Mapping[str, 
     import mujoco
 
     from inferact.character import skeleton as sk
-    from inferact.viz.render import build_scene_model, check_render_size, draw_label, ensure_offscreen_gl
+    from inferact.viz.render import build_scene_model, check_render_size, draw_label, ensure_offscreen_gl, resolve_azimuth
 
     check_render_size(width, height)
     qpos = np.asarray(qpos, np.float64)
@@ -168,7 +168,7 @@ def render_fixed(qpos: np.ndarray, layout: Layout | None, objects: Mapping[str, 
     data = mujoco.MjData(model)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.azimuth, cam.elevation, cam.distance = camera.azimuth, camera.elevation, distance
+    cam.azimuth, cam.elevation, cam.distance = resolve_azimuth(camera, qpos), camera.elevation, distance
     cam.lookat[:] = lookat
     renderer = mujoco.Renderer(model, height=height, width=width)
     try:
@@ -191,7 +191,8 @@ def write_run_video(path: str | Path, traj: Trajectory, objects: Mapping[str, Ob
 
     table = resolve_objects(traj.layout, objects)
     lookat, distance = shared_camera([(traj.qpos, traj.layout), (traj.ref_qpos, traj.layout)], table, width, height)
-    return write_h264(path, render_fixed(traj.qpos, traj.layout, table, width, height, lookat, distance, label=label), traj.fps)
+    camera = CameraConfig(azimuth=front_azimuth(traj.ref_qpos))  # the reference's facing: a fall does not turn the camera
+    return write_h264(path, render_fixed(traj.qpos, traj.layout, table, width, height, lookat, distance, camera, label=label), traj.fps)
 
 
 def write_comparison_video(path: str | Path, panels: Sequence[tuple[str, np.ndarray, Layout | None]],
@@ -206,5 +207,7 @@ def write_comparison_video(path: str | Path, panels: Sequence[tuple[str, np.ndar
     if not panels:
         raise InferactError("a comparison video needs at least one panel")
     lookat, distance = shared_camera([(q, lay) for _, q, lay in panels], objects, width, height)
-    frames = [list(render_fixed(q, lay, objects, width, height, lookat, distance)) for _, q, lay in panels]
+    # one camera for every panel: the three-quarter front view of the first panel (the reference)
+    camera = CameraConfig(azimuth=front_azimuth(panels[0][1]))
+    frames = [list(render_fixed(q, lay, objects, width, height, lookat, distance, camera)) for _, q, lay in panels]
     return write_h264(path, side_by_side(frames, [label for label, _, _ in panels]), fps)
