@@ -6,18 +6,21 @@ STAMP  := $(VENV)/.installed
 PRESET ?= smoke
 MOTIONS ?=
 RUN    ?=
+MOTION ?=
+ROOT   ?= runs
 export MUJOCO_GL ?= egl
 export MESA_SHADER_CACHE_DISABLE ?= true
 export JAX_COMPILATION_CACHE_DIR ?= $(CURDIR)/.cache/jax
 export PYTHONUNBUFFERED := 1
 
-.PHONY: setup demo test bench view clean help reproduce-table1 ablation-curves
+.PHONY: setup demo test bench view view-compare clean help reproduce-table1 ablation-curves
 
 help:
 	@echo "make demo   - set up .venv if missing, then write a kinematic preview (video + Rerun recording) of a built-in motion"
 	@echo "make test   - set up, then run the test suite"
 	@echo "make bench  - physics and PPO throughput benchmark (writes results/bench/)"
 	@echo "make view RUN=runs/...  - open a run's Rerun recording"
+	@echo "make view-compare MOTION=NAME [ROOT=runs]  - open the Table 1 comparison recording of a motion (reference + every method)"
 	@echo "make reproduce-table1 [PRESET=smoke|paper] [MOTIONS=DIR]  - run (or reuse) the Table 1 suite; writes table1.md/.csv/.tex"
 	@echo "make ablation-curves [PRESET=smoke|paper] [MOTIONS=DIR]    - run (or reuse) the ablation suite; writes ablation_curves.png/.csv"
 
@@ -47,6 +50,11 @@ ablation-curves: setup
 view: setup
 	@test -n "$(RUN)" || (echo "usage: make view RUN=runs/<suite>/<method>/<motion>/s<seed>" && exit 2)
 	$(BIN)/rerun $(RUN)/recording.rrd
+
+view-compare: setup
+	@test -n "$(MOTION)" || (echo "usage: make view-compare MOTION=<motion name, e.g. sit_h0.45_s0> [ROOT=runs]" && exit 2)
+	@test -f $(ROOT)/table1/compare/$(MOTION)/comparison.rrd || (echo "error: no $(ROOT)/table1/compare/$(MOTION)/comparison.rrd; run make reproduce-table1 first (it writes one per motion)" && exit 2)
+	$(BIN)/rerun $(ROOT)/table1/compare/$(MOTION)/comparison.rrd
 
 clean:
 	rm -rf runs .cache

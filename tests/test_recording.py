@@ -108,3 +108,27 @@ def test_preview_recording_rejects_bad_labels(tmp_path):
         write_preview_recording(tmp_path / "bad.rrd", _motion(), None, None, {"x": np.zeros(3, bool)})
     with pytest.raises(InferactError, match="not among"):
         write_preview_recording(tmp_path / "bad2.rrd", _motion(), Layout((Slot("crate"),)), {})
+
+
+def test_comparison_recording_holds_one_entity_tree_per_method(tmp_path):
+    from inferact.scene.catalogue import builtin_objects
+    from inferact.viz.compare_recording import write_comparison_recording
+
+    objects = {o.name: o for o in builtin_objects()}
+    ref = _motion(30).qpos
+    sim_a, sim_b = ref[:18].copy(), ref.copy()  # method A's rollout fell after 18 frames
+    sim_b[:, 0] += 0.1
+    lay = Layout((Slot("chair_dining", Placement(0.0, 1.0, 3.1)),))
+    panels = [("reference", "reference", ref, lay), ("summon_physics", "SUMMON in physics", sim_a, lay),
+              ("inferact", "INFERACT", sim_b, Layout((Slot("armchair", Placement(0.2, 1.1, 3.0)),)))]
+    path = write_comparison_recording(tmp_path / "comparison.rrd", "rec_test", panels, objects, 30.0)
+    result = rrd_verify(path)
+    assert result.returncode == 0, result.stderr
+    rows = rrd_rows(path)
+    trees = {e.split("/")[2] for e in rows if e.startswith("/world/") and e.count("/") >= 3}
+    assert trees == {"reference", "summon_physics", "inferact"}
+    for key, _, qpos, layout in panels:
+        assert rows[f"/world/{key}/character/geoms/capsules"] == len(qpos)  # one row per frame, one timeline
+        assert f"/world/{key}/objects/slot0_{layout.slots[0].object}" in rows
+    assert "/world/reference/character/skeleton" in rows and "/world/inferact/character/skeleton" not in rows
+    assert not list(tmp_path.glob(".*.tmp"))

@@ -120,3 +120,24 @@ def test_killed_tracker_run_resumes_from_its_checkpoint(tmp_path):
     assert after and after[0] > 1 and after[0] - 1 in saved and after[0] - 1 <= last + 1, (saved, before, after)
     assert after[-1] == 40 and json.loads((out / "train_state.json").read_text())["iteration"] == 40
     assert json.loads((out / "summary.json").read_text())["finished"]
+
+
+def test_table1_comparison_rrd_has_the_reference_and_every_physics_method(tmp_path):
+    from inferact.eval.trajectory import Trajectory
+    from inferact.harness.suite_cli import write_comparison_rrd
+    from inferact.scene.catalogue import builtin_objects
+    from inferact.scene.types import Layout, Placement, Slot
+
+    cells = expand_suite("table1", "smoke", root=tmp_path, program=PROGRAM)
+    ref = synthesize("sit", 0.45)
+    layout = Layout((Slot("chair_dining", Placement(0.0, 1.0, 3.1)),))
+    for c in cells:
+        if c.method.physics:
+            c.run_dir.mkdir(parents=True)
+            Trajectory(ref.name, ref.fps, ref.qpos[:40], ref.qpos[:40], {}, layout).save(c.run_dir / "trajectory.npz")
+    path = write_comparison_rrd(cells, cells[0].motion, ref, layout, {o.name: o for o in builtin_objects()},
+                                tmp_path / "comparison.rrd")
+    from test_recording import rrd_rows  # tests/ is on sys.path (rootdir conftest)
+
+    trees = {e.split("/")[2] for e in rrd_rows(path) if e.startswith("/world/") and e.count("/") >= 3}
+    assert trees == {"reference", "summon_physics", "inferact_posa", "inferact"}

@@ -116,10 +116,25 @@ def write_comparisons(cells, root: Path, suite: str, width: int, height: int, co
         n = write_comparison_video(out, panels, table, ref.fps, width, height)
         print(f"compare {motion.name}: {out} ({n} frames)")
         written.append(out)
+        written.append(write_comparison_rrd(cells, motion, ref, ref_layout, table, out.with_suffix(".rrd")))
         if copy_to is not None and i < PAPER_VIDEO_MOTIONS:
             copy_to.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(out, copy_to / f"{motion.name}.mp4")
     return written
+
+
+def write_comparison_rrd(cells, motion, ref, ref_layout, objects, path: Path) -> Path:
+    """``comparison.rrd`` beside the video: the reference and every physics method's seed-0 rollout with a trajectory."""
+    from inferact.eval.trajectory import Trajectory
+    from inferact.viz.compare_recording import write_comparison_recording
+
+    panels = [("reference", "reference", ref.qpos, ref_layout)]
+    for c in cells:
+        traj_path = c.run_dir / "trajectory.npz"
+        if c.motion.name == motion.name and c.seed == 0 and c.method.physics and traj_path.is_file():
+            traj = Trajectory.load(traj_path)
+            panels.append((c.method.name, c.method.label, traj.qpos, traj.layout))
+    return write_comparison_recording(path, motion.name, panels, objects, ref.fps)
 
 
 def _results_dir(args, suite: str) -> Path:
