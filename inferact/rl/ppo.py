@@ -14,6 +14,8 @@ Env protocol: see :mod:`inferact.rl.types`. Time-limit ends
 final observation that a bootstrap would need is gone): the truncated step gets
 zero advantage and its value target is its own value, and no advantage flows
 across it. Failures (``done`` without truncation) bootstrap with zero.
+GAE is ours, not brax's ``compute_gae``: brax's advantages are r + g*vs[t+1] - V, not
+lambda-GAE (its value targets equal ours; tests/test_brax_parity.py).
 
 Hooks for the layout generator / frame value network:
 ``rollout_extras_fn(rollout: Rollout) -> pytree`` runs INSIDE the jitted
