@@ -5,7 +5,10 @@
 sees the plain discounted tracking return), and ``posa_labels`` derives the pose priors
 from the kinematic contact estimate (:func:`inferact.motion.contact.estimate_contacts`,
 our stand-in for POSA's per-vertex contacts, whose pretrained model is not public)
-instead of the frame value network's pseudo labels.
+instead of the frame value network's pseudo labels. ``prior_paper_eq5`` is the full method with
+Eq. (5)'s distance taken literally: ||q - q_bar||^2 between the object's placement (origin x, y, yaw)
+and the cluster centre (pelvis x, y, heading), instead of our support-point / front-direction distance
+(:func:`inferact.layout.pose_prior.prior_sq_distance`); it shows whether that departure matters.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 from inferact.errors import InferactError
 
 LABEL_SOURCES = ("frame_value", "kinematic")
+PRIOR_DISTANCES = ("support_front", "paper_eq5")
 
 
 @dataclass(frozen=True)
@@ -28,6 +32,9 @@ class Variant:
     """Subtract alpha * ||q - q_bar||^2 (Eq. 5) and let the number of pose clusters set L."""
     label_source: str
     """Contact labels the pose priors are clustered from: 'frame_value' (Eq. 4) or 'kinematic'."""
+    prior_distance: str = "support_front"
+    """'support_front': object support centre vs pelvis, object front vs heading (ours); 'paper_eq5':
+    ||q - q_bar||^2 on the placement (origin x, y, yaw) itself, yaw in radians."""
 
 
 VARIANTS: dict[str, Variant] = {
@@ -38,6 +45,8 @@ VARIANTS: dict[str, Variant] = {
         Variant("no_pose_prior", use_contact_gate=True, use_pose_prior=False, label_source="frame_value"),
         Variant("plain_rl", use_contact_gate=False, use_pose_prior=False, label_source="frame_value"),
         Variant("posa_labels", use_contact_gate=True, use_pose_prior=True, label_source="kinematic"),
+        Variant("prior_paper_eq5", use_contact_gate=True, use_pose_prior=True, label_source="frame_value",
+                prior_distance="paper_eq5"),
     )
 }
 

@@ -174,8 +174,15 @@ def test_pelvis_heading_of_an_upright_pelvis():
 
 
 def test_variants_are_data():
-    assert set(VARIANTS) == {"full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels"}
+    assert set(VARIANTS) == {"full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels", "prior_paper_eq5"}
+    assert VARIANTS["prior_paper_eq5"].prior_distance == "paper_eq5" and VARIANTS["full"].prior_distance == "support_front"
     assert not VARIANTS["plain_rl"].use_contact_gate and not VARIANTS["plain_rl"].use_pose_prior
     assert VARIANTS["posa_labels"].label_source == "kinematic"
     with pytest.raises(InferactError, match="unknown variant"):
         get_variant("fll")
+
+
+def test_paper_eq5_distance_compares_placements_themselves():
+    q = jnp.array([[[1.0, 2.0, 0.5]]])
+    centre = jnp.array([[[1.0, 1.0, 0.5 + 2 * math.pi - 0.1]]])
+    assert float(pp.paper_eq5_sq_distance(q, centre)[0, 0]) == pytest.approx(1.0 + 0.01, abs=1e-5)

@@ -84,11 +84,13 @@ def eval_env_config(env_config, config: EvalConfig):
     )
 
 
-def make_rollout_fn(env, networks: PPONetworks, num_steps: int):
-    """Jitted (params, motion_id, keys) -> per-rollout (score_sum, alive_steps, max_error, fell, contact_steps, nan)."""
+def make_rollout_fn(env, networks: PPONetworks, num_steps: int, with_layout: bool = False):
+    """Jitted (params, motion_id, keys[, ids, placements]) -> per-rollout (score_sum, alive_steps, max_error, fell,
+    contact_steps, nan). With ``with_layout`` every rollout starts with the given layout (ids (L,), placements
+    (L, 3)) instead of the env's own, so one compiled program evaluates any layout."""
 
-    def one(params: ModelParams, motion_id, key):
-        state = env.reset_to(key, motion_id, 0.0)
+    def one(params: ModelParams, motion_id, key, ids=None, placements=None):
+        state = env.reset_to(key, motion_id, 0.0, ids, placements)
 
         def body(carry, _):
             state, alive, total, steps, max_err, contact, nan = carry
@@ -108,32 +110,55 @@ def make_rollout_fn(env, networks: PPONetworks, num_steps: int):
         (_, _, total, steps, max_err, contact, nan), early = jax.lax.scan(body, init, None, length=num_steps)
         return total, steps, max_err, early.sum() > 0, contact, nan
 
-    return jax.jit(jax.vmap(one, in_axes=(None, None, 0)))
+    if with_layout:
+        return jax.jit(jax.vmap(one, in_axes=(None, None, 0, None, None)))
+    return jax.jit(jax.vmap(lambda p, m, k: one(p, m, k), in_axes=(None, None, 0)))
+
+
+def clip_steps(env) -> list[int]:
+    """Control steps of each clip of ``env`` (an episode runs over the clip's whole length)."""
+    return [max(1, int(np.floor(d / env.dt + 1e-6))) for d in np.asarray(env.library.duration)]
+
+
+def clip_result(name: str, n: int, outputs, config: EvalConfig) -> ClipResult:
+    """One clip's :class:`ClipResult` from a rollout function's outputs over ``n`` scored steps."""
+    total, steps, max_err, early, contact, nan = jax.device_get(outputs)
+    scores = (total / n).tolist()  # steps after a fall count as 0
+    success = [(not e) and (m < config.success_distance) for e, m in zip(early, max_err)]
+    return ClipResult(
+        motion=name,
+        tracking_score=float(np.mean(scores)),
+        success_rate=float(np.mean(success)),
+        scores=[float(s) for s in scores],
+        successes=[bool(s) for s in success],
+        max_errors=[float(m) for m in max_err],
+        steps=n,
+        contact_rate=float(np.sum(contact) / max(np.sum(steps), 1.0)),
+        nan_resets=int(np.sum(nan)),
+    )
 
 
 def evaluate(env, networks: PPONetworks, params: ModelParams, names: list[str], config: EvalConfig = EvalConfig()) -> EvalReport:
     """Evaluate ``params`` on every clip of ``env`` (an env built with :func:`eval_env_config`)."""
-    durations = np.asarray(env.library.duration)
-    clip_steps = [max(1, int(np.floor(d / env.dt + 1e-6))) for d in durations]
-    rollout = make_rollout_fn(env, networks, max(clip_steps))  # one program for every clip
+    steps = clip_steps(env)
+    rollout = make_rollout_fn(env, networks, max(steps))  # one program for every clip
     keys = jax.random.split(jax.random.PRNGKey(config.seed), config.num_rollouts)
-    clips = []
-    for i, name in enumerate(names):
-        total, steps, max_err, early, contact, nan = jax.device_get(rollout(params, jnp.int32(i), keys))
-        n = clip_steps[i]
-        scores = (total / n).tolist()  # steps after a fall count as 0
-        success = [(not e) and (m < config.success_distance) for e, m in zip(early, max_err)]
-        clips.append(
-            ClipResult(
-                motion=name,
-                tracking_score=float(np.mean(scores)),
-                success_rate=float(np.mean(success)),
-                scores=[float(s) for s in scores],
-                successes=[bool(s) for s in success],
-                max_errors=[float(m) for m in max_err],
-                steps=n,
-                contact_rate=float(np.sum(contact) / max(np.sum(steps), 1.0)),
-                nan_resets=int(np.sum(nan)),
-            )
-        )
-    return EvalReport(clips)
+    return EvalReport([clip_result(name, steps[i], rollout(params, jnp.int32(i), keys), config) for i, name in enumerate(names)])
+
+
+class LayoutEvaluator:
+    """:func:`evaluate` with the layout as an argument: compiled once, then called for any layouts (the
+    ablation curves' points during training and the final summary use the same program and protocol)."""
+
+    def __init__(self, env, networks: PPONetworks, names: list[str], config: EvalConfig = EvalConfig()):
+        self.env, self.names, self.config = env, list(names), config
+        self.steps = clip_steps(env)
+        self.rollout = make_rollout_fn(env, networks, max(self.steps), with_layout=True)
+        self.keys = jax.random.split(jax.random.PRNGKey(config.seed), config.num_rollouts)
+
+    def __call__(self, params: ModelParams, layout_ids, layout_q) -> EvalReport:
+        """``layout_ids`` (M, L) int and ``layout_q`` (M, L, 3): clip i is evaluated with layout i."""
+        ids, q = np.asarray(layout_ids, np.int32), np.asarray(layout_q, np.float32)
+        return EvalReport([clip_result(name, self.steps[i], self.rollout(params, jnp.int32(i), self.keys, jnp.asarray(ids[i]),
+                                                                          jnp.asarray(q[i])), self.config)
+                           for i, name in enumerate(self.names)])

@@ -10,7 +10,9 @@ from pathlib import Path
 from inferact.errors import InferactError
 from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 
-VARIANT_NAMES = ("full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels")
+from ablations.variants import VARIANTS
+
+VARIANT_NAMES = tuple(VARIANTS)
 
 
 def build_config(args):
@@ -38,6 +40,7 @@ def cmd_train(args) -> int:
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
     warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    cfg = st.config  # with the controller's initial pose bias derived from the clips
     out = Path(args.out) if args.out else run_path("layout", cfg.variant, "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
     config_path = out / "config.json"
@@ -55,6 +58,12 @@ def cmd_train(args) -> int:
     write_meta(out, sys.argv)
     print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "
           f"{cfg.ppo.num_iterations} iterations of {cfg.ppo.batch_size} steps" + (" (resuming)" if resume else ""))
+    from inferact.layout.outputs import initial_placement
+
+    for rec in initial_placement(st):
+        gt = f"; {', '.join(f'{d:.2f}' for d in rec['mean_to_gt_m'])} m from the ground truth" if "mean_to_gt_m" in rec else ""
+        print(f"{rec['motion']}: initial placement mean ({rec['mean_xy'][0]:.2f}, {rec['mean_xy'][1]:.2f}), "
+              f"std ({rec['std_xy'][0]:.2f}, {rec['std_xy'][1]:.2f}) m{gt}")
     summary = train_layout(st, out, resume=resume, progress=not args.quiet)
     finish_meta(out, status="ok" if summary["finished"] else "stopped")
     _print_records(summary["records"])

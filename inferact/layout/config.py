@@ -14,6 +14,7 @@ from inferact.errors import InferactError, require
 from inferact.eval.tracking import EvalConfig
 from inferact.rl.config import PPOConfig, preset as ppo_preset
 from inferact.sim.config import EnvConfig
+from inferact.sim.slots import MAX_SLOTS
 
 
 @dataclass(frozen=True)
@@ -22,14 +23,17 @@ class GeneratorConfig:
 
     hidden_sizes: tuple[int, ...] = (64, 16)
     """Hidden widths of both MLPs: the object categorical and the placement Gaussian (paper: [64, 16])."""
-    init_log_std: float = -0.7
-    """Initial log-std of the placement Gaussian in normalised units (exp(-0.7) ~ 0.5 of the box half-extent)."""
+    init_log_std: float = 0.0
+    """Initial log-std of the placement Gaussian in normalised units: 0 = one half-extent, so the initial
+    distribution spreads over the whole region the motion covers (+- 1 sigma spans the box plus margin) and
+    yaw has std pi (near-uniform). Every variant starts from it; nothing about contacts or the object enters."""
     min_log_std: float = -4.0
     """Lower clamp of the learned log-std, so the Gaussian never collapses to a point."""
     placement_margin: float = 0.5
-    """Metres added to each half-extent of the pelvis trajectory's bounding box. Placement means are
-    parameterised as centre + half_extent * u (u = 0 is the box centre; |u| ~ 1 is its edge plus this margin),
-    so x, y start near the motion whatever its global position, and yaw = pi * u_yaw."""
+    """Metres added to each half-extent of the bounding box of all the clip's root (pelvis) positions, every
+    frame of the whole clip. Placement means are parameterised as centre + half_extent * u (u = 0 is the box
+    centre; |u| ~ 1 is its edge plus this margin) and yaw = pi * u_yaw; the initial mean is u ~ 0 (the
+    placement head's last layer starts at 1 % scale), the same for every variant."""
     min_half_extent: float = 0.3
     """Lower bound (metres) on the box half-extent, so a motion that barely moves still gets room to search."""
     learning_rate: float = 3e-3
@@ -92,9 +96,12 @@ class LayoutConfig:
     variant: str = "full"
     """Ablation variant, one of ablations.variants.VARIANTS."""
     crop: str = "auto"
-    """'auto': crop real clips to their interaction window; 'none': whole clips."""
+    """'auto': crop real clips to their interaction window; 'none': whole clips (the Table 1 suites)."""
     fps: float = 30.0
     """Control rate the motions are resampled to."""
+    curve_points: int = 10
+    """Deterministic evaluations of the current most probable layout during training (the ablation curves'
+    points), at every ``num_iterations // curve_points`` iterations; 0: none (only the final summary)."""
     preset: str = "smoke"
     """smoke (2-core CPU, minutes) or paper (GPU scale)."""
     seed: int = 0
@@ -103,8 +110,9 @@ class LayoutConfig:
     """Control steps each sampled layout is held before it is scored and resampled (paper: 512)."""
     frame_value_interval: int = 32
     """Controller updates between frame value trainings (and pseudo label / prior refreshes) (paper: 32)."""
-    env: EnvConfig = field(default_factory=EnvConfig)
-    """Tracking environment settings."""
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(num_slots=MAX_SLOTS))
+    """Tracking environment settings. ``num_slots`` is the capacity (the env's maximum, 3); the number L of
+    objects placed comes from the pose clusters (see ``dual.apply_priors``), 1 until clusters exist."""
     ppo: PPOConfig = field(default_factory=lambda: ppo_preset("smoke"))
     """Controller PPO settings (filled from ``preset`` by :func:`resolve_config`)."""
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
@@ -131,14 +139,16 @@ class LayoutConfig:
         require(0.0 <= self.frame_value.decay <= 1.0, f"frame_value.decay={self.frame_value.decay} must be in [0, 1]")
         require(self.prior.alpha >= 0, f"prior.alpha={self.prior.alpha} is a penalty weight and must be >= 0")
         require(self.prior.distance_threshold > 0, "prior.distance_threshold must be > 0")
+        require(self.curve_points >= 0, f"curve_points={self.curve_points} must be >= 0")
         require(self.generator.placement_margin >= 0 and self.generator.min_half_extent > 0,
                 "generator.placement_margin must be >= 0 and generator.min_half_extent > 0")
         self.ppo.validate()
 
 
-# Per preset: the loop sizes that differ from the paper's (smoke must finish in minutes on 2 CPU cores).
+# Per preset: the loop sizes that differ from the paper's (smoke must finish in minutes on 2 CPU cores;
+# one slot there, as every object slot adds contact pairs to the MJX step).
 PRESET_LOOP = {
-    "smoke": {"hold_steps": 8, "frame_value_interval": 2,
+    "smoke": {"hold_steps": 8, "frame_value_interval": 2, "env": {"num_slots": 1}, "curve_points": 2,
               "ppo": {"num_envs": 8, "unroll_length": 4, "num_minibatches": 2, "update_epochs": 1,
                       "num_timesteps": 8 * 4 * 6, "log_interval": 1, "checkpoint_interval": 3},
               "frame_value": {"steps": 20}},
@@ -153,8 +163,9 @@ def resolve_config(config: LayoutConfig, num_objects: int) -> LayoutConfig:
     loop = dict(PRESET_LOOP[config.preset])
     ppo = ppo_preset(config.preset).replace(**loop.pop("ppo", {}))
     fv = dataclasses.replace(config.frame_value, **loop.pop("frame_value", {}))
+    env = dataclasses.replace(config.env, **loop.pop("env", {}))
     ppo = dataclasses.replace(ppo, seed=config.seed)
-    return sync_network(dataclasses.replace(config, ppo=ppo, frame_value=fv, **loop), num_objects)
+    return sync_network(dataclasses.replace(config, ppo=ppo, frame_value=fv, env=env, **loop), num_objects)
 
 
 def sync_network(config: LayoutConfig, num_objects: int) -> LayoutConfig:

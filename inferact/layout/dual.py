@@ -119,28 +119,49 @@ class LayoutSetup:
 
 def setup(config: LayoutConfig) -> LayoutSetup:
     """Load and validate motions and objects (one-line errors, nothing compiled)."""
-    from inferact.motion.contact import estimate_contacts
     from inferact.rl.tracker import load_motion_spec
-    from inferact.scene.catalogue import load_objects
 
     config.validate()
     if not config.motions:
         raise InferactError("give at least one motion (--motion FILE or proc:sit:0.45)")
+    return setup_motions(config, [load_motion_spec(s, config.fps, config.crop) for s in config.motions])
+
+
+def setup_motions(config: LayoutConfig, motions: list[Motion]) -> LayoutSetup:
+    """:func:`setup` for motions already loaded. The controller starts from the clips' mean pose, as the
+    tracker of SUMMON in physics does (one initialisation for every Table 1 method)."""
+    from inferact.motion.contact import estimate_contacts
+    from inferact.rl.tracker import with_pose_bias
+    from inferact.scene.catalogue import load_objects
+
     objects = load_objects(config.objects)
     if config.ppo.network.num_objects != len(objects):
         raise InferactError(f"the controller network has {config.ppo.network.num_objects} object rows but the object set has "
                             f"{len(objects)}; build the config with resolve_config(config, num_objects)")
-    motions = [load_motion_spec(s, config.fps, config.crop) for s in config.motions]
     names = [m.name for m in motions]
     if len(set(names)) != len(names):
         raise InferactError(f"motion names repeat ({names}); give each clip once")
-    frame = gen.placement_frame([m.body_pos[:, 0, :2] for m in motions], config.generator)
+    config = with_pose_bias(config, motions)
+    # the search region: root positions of every frame only (no contact label, no ground truth)
+    frame = gen.placement_frame([m.qpos[:, :2] for m in motions], config.generator)
     features = np.concatenate([fv.pose_features(m.qpos, m.body_pos) for m in motions])
     starts = np.concatenate([[0], np.cumsum([m.num_frames for m in motions])[:-1]]).astype(np.int32)
     poses, upright = zip(*[pp.pelvis_poses(m.qpos, m.body_pos) for m in motions])
     labels = [np.asarray(estimate_contacts(m).frames, bool) for m in motions]
-    return LayoutSetup(config, get_variant(config.variant), motions, objects, frame, features, starts,
+    return LayoutSetup(config, get_variant(config.variant), list(motions), objects, frame, features, starts,
                        list(poses), list(upright), labels)
+
+
+def generator_key(seed: int) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(state rng, generator init key, frame value init key): a stream apart from the controller's."""
+    key = jax.random.PRNGKey(seed + 7919)
+    key, k_gen, k_fv = jax.random.split(key, 3)
+    return key, k_gen, k_fv
+
+
+def initial_generator(st: LayoutSetup) -> dict:
+    """The generator's parameters before any update (the same for every variant of a seed)."""
+    return gen.init_generator(generator_key(st.config.seed)[1], st.shape, st.config.generator)
 
 
 # ---- the pieces the hooks call ------------------------------------------------------------------
@@ -167,11 +188,17 @@ def priors_for(st: LayoutSetup, labels: list[np.ndarray]) -> list[pp.PosePriors]
     return [pp.cluster_contact_poses(st.poses[m], st.upright[m], labels[m], st.config.prior) for m in range(len(st.motions))]
 
 
+def active_slot_counts(counts: np.ndarray, num_slots: int) -> np.ndarray:
+    """L per motion: the number of pose clusters (at most the env's slots), 1 while there is none."""
+    return np.clip(np.asarray(counts), 1, num_slots).astype(np.int32)
+
+
 def apply_priors(S: LayoutState, st: LayoutSetup, priors: list[pp.PosePriors]) -> LayoutState:
-    """Store the priors; with the pose prior on, the number of clusters sets each motion's L."""
+    """Store the priors; the number of clusters sets each motion's L (every variant: L is not placement
+    guidance, and a variant without the prior term only drops the penalty)."""
     L = st.config.env.num_slots
     centres, weights, counts = pp.prior_arrays(priors, L)
-    active = np.where(counts > 0, np.minimum(counts, L), L) if st.variant.use_pose_prior else np.full_like(counts, L)
+    active = active_slot_counts(counts, L)
     return S.replace(prior_centres=jnp.asarray(centres), prior_yaw_weight=jnp.asarray(weights),
                      prior_count=jnp.asarray(counts), active_slots=jnp.asarray(active, jnp.int32))
 
@@ -239,8 +266,11 @@ class DualLoop:
         def finish_window(S: LayoutState):
             r_track, acc = cg.window_returns(S.acc, gamma, variant.use_contact_gate)
             q = gen.realise(S.window_u, S.window_motion, centre, half)
-            d2 = pp.prior_sq_distance(S.window_ids, q, S.prior_centres[S.window_motion], S.prior_yaw_weight[S.window_motion],
-                                      support, cfg.prior.yaw_scale)
+            centres_w = S.prior_centres[S.window_motion]
+            if variant.prior_distance == "paper_eq5":
+                d2 = pp.paper_eq5_sq_distance(q, centres_w)
+            else:
+                d2 = pp.prior_sq_distance(S.window_ids, q, centres_w, S.prior_yaw_weight[S.window_motion], support, cfg.prior.yaw_scale)
             has_prior = (jnp.arange(L)[None, :] < S.prior_count[S.window_motion][:, None]).astype(jnp.float32) * S.window_mask
             penalty = jnp.sum(d2 * has_prior, axis=-1) if variant.use_pose_prior else jnp.zeros((B,))
             ret = r_track - cfg.prior.alpha * penalty
@@ -281,21 +311,20 @@ class DualLoop:
     def init_state(self) -> LayoutState:
         st, cfg = self.st, self.cfg
         B, M, L = cfg.ppo.num_envs, len(st.motions), cfg.env.num_slots
-        key = jax.random.PRNGKey(cfg.seed + 7919)  # a stream of its own, apart from the controller's
-        key, k_gen, k_fv = jax.random.split(key, 3)
-        gen_params = gen.init_generator(k_gen, st.shape, cfg.generator)
+        key, _, k_fv = generator_key(cfg.seed)
+        gen_params = initial_generator(st)
         fv_params = fv.init_frame_value(k_fv, st.features.shape[1], cfg.frame_value.hidden_sizes)
         z = lambda *s: jnp.zeros(s, jnp.float32)  # noqa: E731
         S = LayoutState(
             step=jnp.zeros((), jnp.int32), gen_params=gen_params, gen_opt=self.gen_opt.init(gen_params),
             fv_params=fv_params, fv_opt=self.fv_opt.init(fv_params), targets=fv.empty_targets(len(st.features)),
             baseline=z(M), baseline_set=z(M), prior_centres=z(M, L, 3), prior_yaw_weight=z(M, L),
-            prior_count=jnp.zeros((M,), jnp.int32), active_slots=jnp.full((M,), L, jnp.int32),
+            prior_count=jnp.zeros((M,), jnp.int32), active_slots=jnp.asarray(active_slot_counts(np.zeros(M), L)),
             window_motion=jnp.zeros((B,), jnp.int32), window_ids=jnp.full((B, L), -1, jnp.int32), window_u=z(B, L, 3),
             window_logp=z(B, L), window_mask=z(B, L), acc=cg.empty_accumulator(B), reward_sum=z(B),
             window_steps=jnp.zeros((), jnp.int32), started=jnp.zeros((), jnp.int32), rng=key,
         )
-        if self.variant.use_pose_prior and self.variant.label_source == "kinematic":
+        if self.variant.label_source == "kinematic":
             S = apply_priors(S, st, priors_for(st, st.kinematic_labels))
         return jax.tree_util.tree_map(lambda x: jnp.array(x, copy=True), S)
 
@@ -307,7 +336,7 @@ class DualLoop:
         S = S.replace(fv_params=params, fv_opt=opt_state, targets=fv.decay_targets(S.targets, self.cfg.frame_value.decay))
         v1, v0 = frame_value_curves(S, self.st)
         labels = split_rows(self.st, fv.pseudo_labels(v1, v0))
-        if self.variant.use_pose_prior and self.variant.label_source == "frame_value":
+        if self.variant.label_source == "frame_value":
             S = apply_priors(S, self.st, priors_for(self.st, labels))
         return S, {"frame_value/loss": float(loss), "frame_value/contact_fraction": float(np.mean(np.concatenate(labels)))}
 
@@ -358,9 +387,14 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     if not resume:
         for p in (metrics_path,):
             p.unlink(missing_ok=True)
+    from inferact.rl.networks import make_ppo_networks
+
     env = st.env()
     loop = DualLoop(st, env)
     S = loop.init_state()
+    networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
+    evaluator = outputs.layout_evaluator(st, networks)  # curve points and the final summary share one program
+    every = curve_interval(cfg)
     if resume:
         loaded = load_layout_state(run_dir, S)
         if loaded is not None:
@@ -397,6 +431,10 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
             S, fresh = loop.start_window(S)
             zeros = jnp.zeros_like(ts.episode.episode_return)
             ts = ts.replace(env_state=fresh, episode=ts.episode.replace(episode_return=zeros, length=jnp.zeros_like(zeros)))
+        if every and step > 0 and step % every == 0:
+            _append_jsonl(metrics_path, {**outputs.curve_point(S, st, evaluator, ts.model_params, step),
+                                         "env_steps": step * cfg.ppo.batch_size,
+                                         "train_seconds": prior_time["train_seconds"] + time.perf_counter() - start})
         if step % cfg.ppo.checkpoint_interval == 0:
             save_state(S, step)
         box["S"] = S
@@ -416,7 +454,14 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     train_seconds = prior_time["train_seconds"] + time.perf_counter() - start
     state_path.write_text(json.dumps({"train_seconds": train_seconds, "iteration": iteration}))
     return outputs.write_outputs(st, run_dir, box["S"], result.networks, result.params, iteration, train_seconds,
-                                 finished=iteration >= cfg.ppo.num_iterations)
+                                 finished=iteration >= cfg.ppo.num_iterations, evaluator=evaluator)
+
+
+def curve_interval(config: LayoutConfig) -> int:
+    """Controller iterations between two ablation-curve points (0: no curve)."""
+    if not config.curve_points:
+        return 0
+    return max(1, config.ppo.num_iterations // config.curve_points)
 
 
 def config_to_dict(config: LayoutConfig) -> dict:

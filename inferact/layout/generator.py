@@ -128,10 +128,11 @@ class PlacementFrame:
     half_extent: np.ndarray
 
 
-def placement_frame(pelvis_xy: list[np.ndarray], config: GeneratorConfig) -> PlacementFrame:
-    """The bounding box of each motion's pelvis trajectory, grown by ``placement_margin``."""
+def placement_frame(root_xy: list[np.ndarray], config: GeneratorConfig) -> PlacementFrame:
+    """The bounding box of each motion's root positions (every frame), grown by ``placement_margin``: the
+    region the motion covers, and nothing else (no contact label, no ground truth)."""
     centres, halves = [], []
-    for xy in pelvis_xy:
+    for xy in root_xy:
         lo, hi = np.min(xy, axis=0), np.max(xy, axis=0)
         centres.append((lo + hi) / 2)
         halves.append(np.maximum((hi - lo) / 2, config.min_half_extent) + config.placement_margin)

@@ -7,7 +7,10 @@
                     probable object at its placement mean;
 ``pseudo_labels.csv`` per reference frame: V(p,1), V(p,0), the Eq. (4) label and the kinematic label;
 ``metrics.jsonl`` / ``learning_curve.csv`` per window: tracking score (mean per-step tracking reward of
-                    the window's rollouts on the clip), generator return, top object and its probability;
+                    the window's exploring rollouts on the clip), generator return, top object and its probability;
+                    per curve point (``kind: eval``, every ``num_iterations // curve_points`` iterations): the
+                    deterministic evaluation of the current most probable layout, as in the summary (the
+                    ablation curves read these);
 ``summary.json``    the most probable layout evaluated with the final controller (fresh deterministic
                     rollouts, :func:`inferact.eval.tracking.evaluate`), one record per motion.
 """
@@ -137,18 +140,70 @@ def _wrap(a: float) -> float:
     return float((a + math.pi) % (2 * math.pi) - math.pi)
 
 
-def evaluate_layouts(st, layouts: list[Layout], networks, params):
-    """Tracking score and success of the controller on each motion with its layout fixed."""
-    from inferact.eval.tracking import eval_env_config, evaluate
+def layout_evaluator(st, networks):
+    """The deterministic evaluation (Table 1's protocol) with the layout as an argument, compiled once per run."""
+    from inferact.eval.tracking import LayoutEvaluator, eval_env_config
 
-    env = st.env(eval_env_config(st.config.env, st.config.eval), layouts=layouts)
-    return evaluate(env, networks, params, st.names, st.config.eval)
+    return LayoutEvaluator(st.env(eval_env_config(st.config.env, st.config.eval)), networks, st.names, st.config.eval)
+
+
+def layout_arrays_of(evaluator, layouts: list[Layout]) -> tuple[np.ndarray, np.ndarray]:
+    """(M, L) object ids and (M, L, 3) placements of per-motion layouts, in the evaluator env's slot format."""
+    from inferact.sim.slots import layout_arrays
+
+    env = evaluator.env
+    pairs = [layout_arrays(layout, env.objects, env.config.num_slots) for layout in layouts]
+    return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
+
+
+def evaluate_layouts(st, layouts: list[Layout], networks, params, evaluator=None):
+    """Tracking score and success of the controller on each motion with its layout fixed."""
+    evaluator = evaluator or layout_evaluator(st, networks)
+    return evaluator(params, *layout_arrays_of(evaluator, layouts))
+
+
+def curve_point(S, st, evaluator, params, iteration: int) -> dict:
+    """One ablation-curve point: the current generator's most probable layouts, evaluated deterministically."""
+    layouts = most_probable_layouts(generator_distribution(S, st))
+    report = evaluator(params, *layout_arrays_of(evaluator, layouts))
+    return {"kind": "eval", "iteration": iteration,
+            "tracking_score": {c.motion: c.tracking_score for c in report.clips},
+            "success": {c.motion: c.success_rate for c in report.clips},
+            "layout": {n: [[s.object, s.placement.x, s.placement.y, s.placement.yaw] for s in lay.slots]
+                       for n, lay in zip(st.names, layouts)}}
+
+
+def initial_placement(st) -> list[dict]:
+    """Per motion: the initial placement distribution (slot 0's mixture mean over objects, std) and, where
+    the motion has ground truth, the distance from that mean to each ground-truth object (metres)."""
+    from inferact.layout.dual import initial_generator
+
+    params, shape = initial_generator(st), st.shape
+    N = len(st.objects)
+    std_u = np.exp(np.asarray(gen.log_std(params, st.config.generator)))
+    out = []
+    for m, motion in enumerate(st.motions):
+        ids = jnp.arange(N, dtype=jnp.int32)
+        mids = jnp.full((N,), m, jnp.int32)
+        u = gen.placement_mean(params, mids, jnp.broadcast_to(ids[:, None], (N, shape.num_slots)), shape)[:, :1]
+        q = np.asarray(gen.realise(u, mids, st.frame.centre, st.frame.half_extent))[:, 0]
+        p = np.asarray(jax.nn.softmax(gen.object_logits(params, mids[:1], shape), -1))[0, 0]
+        mean_xy = (p[:, None] * q[:, :2]).sum(0)
+        half = st.frame.half_extent[m]
+        rec = {"motion": motion.name, "mean_xy": [float(v) for v in mean_xy],
+               "std_xy": [float(half[0] * std_u[0]), float(half[1] * std_u[1])], "std_yaw": float(math.pi * std_u[2]),
+               "region_centre": st.frame.centre[m].tolist(), "region_half_extent": half.tolist()}
+        if motion.layout:
+            rec["mean_to_gt_m"] = [float(math.hypot(mean_xy[0] - g.x, mean_xy[1] - g.y)) for g in motion.layout]
+        out.append(rec)
+    return out
 
 
 def summary_records(st, distribution: dict, layouts: list[Layout], report, train_seconds: float) -> list[dict]:
     from inferact.harness.run_dir import device_string, git_state
 
     commit, device = git_state().get("commit"), device_string()
+    initial = initial_placement(st)
     by_name = {o.name: o for o in st.objects}
     records = []
     for m, (motion, layout, clip) in enumerate(zip(st.motions, layouts, report.clips)):
@@ -162,8 +217,13 @@ def summary_records(st, distribution: dict, layouts: list[Layout], report, train
             "layout": [{"object": s.object, "x": s.placement.x, "y": s.placement.y, "yaw": s.placement.yaw} for s in layout.slots],
             "success": clip.success_rate, "tracking_score": clip.tracking_score, "contact_rate": clip.contact_rate,
             "train_minutes": train_seconds / 60.0, "device": device, "commit": commit,
+            "num_objects": len(layout.slots), "initial_placement": initial[m],
         }
         if motion.layout:
+            rec["gt_layout"] = [{"category": g.category, "support_height": g.support_height, "x": g.x, "y": g.y, "yaw": g.yaw}
+                                for g in motion.layout]
+            rec["placement_errors_m"] = [min((math.hypot(s.placement.x - g.x, s.placement.y - g.y) for s in layout.slots),
+                                             default=None) for g in motion.layout]
             gt = motion.layout[0]
             rec.update(gt_placement=[gt.x, gt.y, gt.yaw], gt_support_height=gt.support_height, gt_category=gt.category)
             if slot:
@@ -174,12 +234,14 @@ def summary_records(st, distribution: dict, layouts: list[Layout], report, train
     return records
 
 
-def write_outputs(st, run_dir: Path, S, networks, params, iteration: int, train_seconds: float, finished: bool) -> dict:
+def write_outputs(st, run_dir: Path, S, networks, params, iteration: int, train_seconds: float, finished: bool,
+                  evaluator=None) -> dict:
     """Write every output file of a run (see the module docstring) and return the summary."""
     from inferact.scene.layout_io import save_layout
 
     distribution = generator_distribution(S, st)
     distribution["iteration"] = iteration
+    distribution["initial_placement"] = initial_placement(st)
     (run_dir / "generator.json").write_text(json.dumps(distribution, indent=2))
     layouts = most_probable_layouts(distribution)
     (run_dir / "layouts").mkdir(exist_ok=True)
@@ -188,7 +250,7 @@ def write_outputs(st, run_dir: Path, S, networks, params, iteration: int, train_
     save_layout(layouts[0], run_dir / "layout.json")
     write_pseudo_labels(S, st, run_dir / "pseudo_labels.csv")
     write_learning_curve(run_dir)
-    report = evaluate_layouts(st, layouts, networks, params)
+    report = evaluate_layouts(st, layouts, networks, params, evaluator)
     records = summary_records(st, distribution, layouts, report, train_seconds)
     summary = {**records[0], "records": records, "iteration": iteration, "env_steps": iteration * st.config.ppo.batch_size,
                "finished": bool(finished)}

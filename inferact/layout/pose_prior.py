@@ -126,3 +126,11 @@ def prior_sq_distance(ids, placements, centres, yaw_weight, support_centers, yaw
     front = placements[..., 2] + jnp.pi / 2
     d_yaw = (front - centres[..., 2] + jnp.pi) % (2 * jnp.pi) - jnp.pi
     return d_xy + yaw_weight * jnp.square(yaw_scale * d_yaw)
+
+
+def paper_eq5_sq_distance(placements, centres):
+    """(B, L) Eq. (5) read literally: ||q - q_bar||^2 with q the placement (origin x, y, yaw) and q_bar the
+    cluster centre (pelvis x, y, heading); the yaw difference is wrapped to [-pi, pi) and counts in radians."""
+    d_xy = jnp.sum(jnp.square(placements[..., :2] - centres[..., :2]), axis=-1)
+    d_yaw = (placements[..., 2] - centres[..., 2] + jnp.pi) % (2 * jnp.pi) - jnp.pi
+    return d_xy + jnp.square(d_yaw)

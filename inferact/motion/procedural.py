@@ -16,6 +16,7 @@ knee-up trailing swing, which this generator does not do.
 Category rule for seats (:func:`inferact.motion.procedural_sit.seat_category`):
 "stool" below 0.3 m (footstool) and above 0.55 m (high stool), "chair" in
 between; "bed" for lie; "other" (a plain box, as in the scene catalogue) for vault.
+``sit_lie`` (height = the chair's) sits, stands, walks on and lies down on a 0.5 m bed: two objects.
 """
 
 from __future__ import annotations
@@ -27,12 +28,12 @@ from inferact.motion.derive import motion_from_qpos
 from inferact.motion.ik import quat_mul
 from inferact.motion.motion import GroundTruthObject, Motion
 
-HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.15, 0.3)}
+HEIGHT_RANGES = {"sit": (0.2, 0.8), "lie": (0.15, 0.8), "vault": (0.15, 0.3), "sit_lie": (0.2, 0.8)}
 """Supported support heights (metres) per kind."""
 PLACEMENT_RADIUS = 2.0  # object centre within this square half-width of the origin
 
 
-IMPLEMENTED = ("sit", "lie", "vault")
+IMPLEMENTED = ("sit", "lie", "vault", "sit_lie")
 """Kinds with a generator (each kind of HEIGHT_RANGES not listed here raises InferactError)."""
 
 
@@ -86,6 +87,10 @@ def synthesize(kind: str, height: float, seed: int = 0, fps: float = 30.0) -> Mo
         raise InferactError(f"fps must be > 0, got {fps}; use e.g. 30")
     if not (10 <= fps <= 240):
         raise InferactError(f"fps {fps} is outside the supported range [10, 240]; use e.g. 30")
+    if kind == "sit_lie":  # two interactions (chair, then bed): inferact.motion.procedural_multi
+        from inferact.motion.procedural_multi import sit_then_lie
+
+        return sit_then_lie(height, seed=int(seed), fps=fps)
     generator = _generator(kind)
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, sum(map(ord, kind)), int(round(height * 1000))])
     qpos, contact, obj = generator(height, rng, fps)

@@ -147,11 +147,17 @@ def setup(config: TrackConfig) -> TrackerSetup:
     if len(set(names)) != len(names):
         raise InferactError(f"motion names repeat ({names}); give each clip once")
     config = with_pose_bias(config, motions)
+    # the scene encoder's slot count follows the env (after overrides such as env.num_slots=3)
+    network = dataclasses.replace(config.ppo.network, num_slots=config.env.num_slots)
+    config = dataclasses.replace(config, ppo=dataclasses.replace(config.ppo, network=network))
     return TrackerSetup(config, motions, clip_layouts(config, motions, objects), objects)
 
 
-def with_pose_bias(config: TrackConfig, motions: list[Motion]) -> TrackConfig:
-    """Start the policy's mean action at the clips' mean pose (see NetworkConfig.action_bias_init)."""
+def with_pose_bias(config, motions: list[Motion]):
+    """Start the policy's mean action at the clips' mean pose (see NetworkConfig.action_bias_init).
+
+    ``config``: any run config with a ``ppo`` field (tracker and layout runs both use this, so every
+    Table 1 method and ablation curve starts from the same controller initialisation)."""
     from inferact.character import skeleton as sk
 
     hinges = np.concatenate([m.qpos[:, 7:] for m in motions])
