@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from inferact.errors import InferactError
-from inferact.harness.suites import PRESETS, check_cell, expand_suite, folder_motions, mark_cell
+from inferact.harness.suites import PRESETS, check_cell, expand_suite, folder_motions, mark_cell, procedural_suite
 from inferact.motion.motion import save_npz
 from inferact.motion.procedural import synthesize
 
@@ -38,16 +38,29 @@ def test_smoke_table1_is_one_sit_motion_one_seed(tmp_path):
 
 
 def test_paper_suites_cover_motions_and_seeds(tmp_path):
-    table = expand_suite("table1", "paper", root=tmp_path, program=PROGRAM)
-    motions = {"sit_h0.25_s0", "sit_h0.45_s0", "sit_h0.75_s0", "lie_h0.20_s0"}
+    proc = procedural_suite(PRESETS["paper"], tmp_path)
+    table = expand_suite("table1", "paper", root=tmp_path, program=PROGRAM, motions=proc)
+    motions = {"sit_h0.25_s0", "sit_h0.45_s0", "sit_h0.75_s0", "lie_h0.20_s0", "sit_lie_h0.45_s0"}
     assert {c.motion.name for c in table} == motions
-    assert len([c for c in table if c.method.name == "summon"]) == 4  # kinematic SUMMON is deterministic: one run per motion
-    assert len([c for c in table if c.method.name == "inferact"]) == 12 and len(table) == 4 + 3 * 12
-    ablation = expand_suite("ablation", "paper", root=tmp_path, program=PROGRAM)
-    assert len(ablation) == 4 * 4 * 3
-    assert {_arg(c.command, "--variant") for c in ablation} == {"full", "no_pose_prior", "plain_rl", "no_contact_gate"}
-    assert all("--set" not in c.command for c in ablation) and PRESETS["paper"].seeds == (0, 1, 2)
+    assert len([c for c in table if c.method.name == "summon"]) == 5  # kinematic SUMMON is deterministic: one run per motion
+    assert len([c for c in table if c.method.name == "inferact"]) == 15 and len(table) == 5 + 3 * 15
+    ablation = expand_suite("ablation", "paper", root=tmp_path, program=PROGRAM, motions=proc)
+    assert len(ablation) == 5 * 5 * 3
+    assert {_arg(c.command, "--variant") for c in ablation} == {"full", "no_pose_prior", "plain_rl", "no_contact_gate", "prior_paper_eq5"}
+    # every physics run of the paper preset gets the same slot count (same controller network) and nothing else
+    assert all(c.command[c.command.index("--set") + 1:] == ("env.num_slots=3",) for c in ablation) and PRESETS["paper"].seeds == (0, 1, 2)
     assert len({c.run_dir for c in table + ablation}) == len(table) + len(ablation)
+
+
+def test_paper_preset_defaults_to_the_samp_clips_and_needs_them(tmp_path, monkeypatch):
+    import inferact.harness.suites as suites
+
+    preset = PRESETS["paper"]
+    monkeypatch.setattr(suites, "DATA_MOTIONS", tmp_path / "nowhere")
+    with pytest.raises(InferactError, match="--motions proc"):
+        suites.evaluation_motions(preset, None, tmp_path)
+    assert {m.name for m in suites.evaluation_motions(preset, "proc", tmp_path)} >= {"sit_h0.45_s0", "sit_lie_h0.45_s0"}
+    assert suites.motions_source(PRESETS["smoke"], None) == suites.PROCEDURAL
 
 
 def test_motion_folder_keeps_sit_and_lie_clips(tmp_path):
@@ -59,9 +72,10 @@ def test_motion_folder_keeps_sit_and_lie_clips(tmp_path):
     motions = folder_motions(folder)
     assert [(m.name, m.kind) for m in motions] == [("my_lie", "lie"), ("my_sit", "sit")]
     cells = expand_suite("ablation", "smoke", motions_dir=folder, root=tmp_path, program=PROGRAM)
-    assert len(cells) == 4 * 2 and {_arg(c.command, "--motion") for c in cells} == {str(folder / "my_lie.npz"), str(folder / "my_sit.npz")}
+    assert len(cells) == 5 * 2 and {_arg(c.command, "--motion") for c in cells} == {str(folder / "my_lie.npz"), str(folder / "my_sit.npz")}
+    assert all(_arg(c.command, "--crop") == "none" for c in cells)  # whole clips, approach walk included
     summon = expand_suite("table1", "smoke", motions_dir=folder, root=tmp_path, program=PROGRAM)[0]
-    assert summon.method.name == "summon" and _arg(summon.command, "--crop") == "auto"
+    assert summon.method.name == "summon" and "--crop" not in summon.command
     with pytest.raises(InferactError, match="not a folder"):
         folder_motions(tmp_path / "missing")
     with pytest.raises(InferactError, match="unknown preset"):
@@ -79,7 +93,7 @@ def test_finished_runs_are_reused_and_a_changed_config_is_refused(tmp_path):
     (cell.run_dir / "summary.json").write_text(json.dumps({"finished": True}))
     assert check_cell(cell).done
     # the same folder asked for with other settings (e.g. the paper preset's PPO) is refused, not overwritten
-    changed = expand_suite("table1", "paper", root=tmp_path, program=PROGRAM)
+    changed = expand_suite("table1", "paper", root=tmp_path, program=PROGRAM, motions=procedural_suite(PRESETS["paper"], tmp_path))
     other = next(c for c in changed if c.run_dir == cell.run_dir)
     with pytest.raises(InferactError, match="different config"):
         check_cell(other)

@@ -63,18 +63,19 @@ def test_no_records_is_a_user_error(tmp_path):
         write_table([], METHODS, tmp_path)
 
 
-def test_ablation_curves_from_window_records(tmp_path):
+def test_ablation_curves_from_deterministic_eval_records(tmp_path):
     from inferact.harness.curves import format_csv, variant_curves, write_curves
     from inferact.harness.suites import expand_suite
 
     cells = expand_suite("ablation", "smoke", root=tmp_path, program=("inferact",))
     for i, cell in enumerate(cells[:2]):
         cell.run_dir.mkdir(parents=True)
-        lines = [{"kind": "train", "iteration": 1}] + [
-            {"kind": "window", "iteration": it, "tracking_score": {cell.motion.name: 0.1 * it + 0.05 * i}} for it in (2, 4, 6)]
+        # window records (exploring policy, auto-resets) must not enter the curve; eval records do
+        lines = [{"kind": "train", "iteration": 1}, {"kind": "window", "iteration": 3, "tracking_score": {cell.motion.name: 9.0}}] + [
+            {"kind": "eval", "iteration": it, "tracking_score": {cell.motion.name: 0.1 * it + 0.05 * i}} for it in (2, 4, 6)]
         (cell.run_dir / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in lines) + "\n")
     curves = variant_curves(cells)
-    assert list(curves) == ["full", "no_pose_prior", "plain_rl", "no_contact_gate"]
+    assert list(curves) == ["full", "no_pose_prior", "plain_rl", "no_contact_gate", "prior_paper_eq5"]
     label, points = curves["no_pose_prior"]
     assert label == "no pose prior" and [p["iteration"] for p in points] == [2, 4, 6]
     assert points[0]["mean"] == pytest.approx(0.25) and points[0]["n"] == 1 and curves["plain_rl"][1] == []

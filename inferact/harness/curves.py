@@ -1,7 +1,10 @@
 """The ablation figure: tracking score vs controller update, one line per variant, shaded across seeds.
 
-Each layout run's ``metrics.jsonl`` holds one ``window`` record per scored layout window with the
-window's tracking score per motion; a run's curve is their mean over motions. Runs of one variant
+Each layout run's ``metrics.jsonl`` holds an ``eval`` record every ``num_iterations // curve_points``
+controller iterations: the current generator's most probable layout evaluated as Table 1 evaluates
+(deterministic policy, every clip from its first frame, r_t = 0 after a fall), per motion; a run's
+curve is their mean over motions. (The ``window`` records, averages of r_t over the exploring policy's
+auto-reset steps, barely penalise a layout that makes the character fall and are not used here.) Runs of one variant
 (seeds x motions) are combined at each update iteration: mean line, min-max band.
 """
 
@@ -31,7 +34,7 @@ def run_curve(run_dir: str | Path) -> dict[int, float]:
         if not line.strip():
             continue
         rec = json.loads(line)
-        if rec.get("kind") == "window":
+        if rec.get("kind") == "eval":
             curve[int(rec["iteration"])] = float(np.mean(list(rec["tracking_score"].values())))
     return curve
 
@@ -73,7 +76,7 @@ def write_curves(curves: dict[str, tuple[str, list[dict]]], out_dir: str | Path,
                  stem: str = "ablation_curves") -> list[Path]:
     """Write ``<stem>.csv`` and ``<stem>.png``; returns their paths."""
     if not any(points for _, points in curves.values()):
-        raise InferactError("no layout run has a scored window yet; run the ablation suite first (make ablation-curves)")
+        raise InferactError("no layout run has a curve point (an 'eval' record) yet; run the ablation suite first (make ablation-curves)")
     import matplotlib
 
     matplotlib.use("Agg")

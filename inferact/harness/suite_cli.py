@@ -83,7 +83,7 @@ def _reference_motion(motion):
 
         parts = motion.spec.split(":")
         return synthesize(parts[1], float(parts[2]), seed=int(parts[3]) if len(parts) == 4 else 0, fps=30.0)
-    return load_motion(motion.spec, fps=30.0, crop="auto")
+    return load_motion(motion.spec, fps=30.0, crop="auto" if motion.crop == "auto" else None)
 
 
 def write_comparisons(cells, root: Path, suite: str, width: int, height: int, copy_to: Path | None) -> list[Path]:
@@ -130,37 +130,50 @@ def _results_dir(args, suite: str) -> Path:
 
 
 def cmd_suite(args) -> int:
-    from inferact.harness.suites import SUITES, evaluation_motions, expand_suite, get_preset, write_procedural_files
+    from inferact.harness.suites import (PROCEDURAL, SUITES, evaluation_motions, expand_suite, get_preset, motions_source,
+                                         procedural_suite, write_procedural_files)
 
     started = time.perf_counter()
     suite = args.suite_command
     preset = get_preset(args.preset)
     program = (sys.executable, "-m", "inferact")
     root = Path(args.root)
+    source = motions_source(preset, args.motions)  # missing data: one-line error naming --motions proc
     motions = evaluation_motions(preset, args.motions, root, suite)
     cells = expand_suite(suite, preset, root=root, program=program, motions=motions)
+    # Table 1 on clips keeps the procedural suite beside it: its ground truth gives the placement error
+    proc_motions = procedural_suite(preset, root, suite) if suite == "table1" and source != PROCEDURAL and not args.no_procedural else []
+    proc_cells = expand_suite(suite, preset, root=root, program=program, motions=proc_motions) if proc_motions else []
     results = _results_dir(args, suite)
     print(f"suite {suite} ({preset.name}): {len(cells)} runs over {len(motions)} motions "
           f"({', '.join(m.name for m in motions)}) x seeds {list(preset.seeds)}; runs under {root / suite}")
-    write_procedural_files(motions)
-    _, failed = run_cells(cells, program)
-    media_failed = [] if args.no_media else run_media_jobs(cells, program, *preset.media_size)
+    if proc_cells:
+        print(f"  + {len(proc_cells)} runs on the procedural motions ({', '.join(m.name for m in proc_motions)}) for "
+              f"table1_procedural (--no-procedural skips them)")
+    write_procedural_files(motions + proc_motions)
+    _, failed = run_cells(cells + proc_cells, program)
+    media_failed = [] if args.no_media else run_media_jobs(cells + proc_cells, program, *preset.media_size)
     outputs = []
+    what = "procedural motions (NOT the paper's SAMP clips)" if source == PROCEDURAL else f"clips of {source}, whole"
     if suite == "table1":
         from inferact.harness.table import collect_records, write_table
 
         if not args.no_media:
             outputs += write_comparisons(cells, root, suite, *preset.media_size,
                                          copy_to=results / "videos" if args.preset == "paper" else None)
-        records, missing = collect_records(cells)
-        for name in missing:
-            print(f"no summary: {name}")
-        title = f"Table 1 (preset {preset.name}, motions {args.motions or 'procedural'}, seeds {list(preset.seeds)})"
-        outputs += write_table(records, [(m.name, m.label) for m in SUITES[suite]], results, title=title)
+        for these, stem, label in ((cells, "table1", what), (proc_cells, "table1_procedural", "procedural motions")):
+            if not these:
+                continue
+            records, missing = collect_records(these)
+            for name in missing:
+                print(f"no summary: {name}")
+            if records or stem == "table1":
+                title = f"Table 1 (preset {preset.name}, {label}, seeds {list(preset.seeds)})"
+                outputs += write_table(records, [(m.name, m.label) for m in SUITES[suite]], results, title=title, stem=stem)
     else:
         from inferact.harness.curves import variant_curves, write_curves
 
-        outputs += write_curves(variant_curves(cells), results, title=f"Ablation ({preset.name})")
+        outputs += write_curves(variant_curves(cells), results, title=f"Ablation ({preset.name}, {what})")
     elapsed = time.perf_counter() - started
     for path in outputs:
         print(f"wrote {path}")
@@ -213,9 +226,11 @@ def register(sub) -> None:
                             ("ablation", "full / no_pose_prior / plain_rl / no_contact_gate -> ablation_curves.png, .csv")):
         t = s.add_parser(name, help=help_text)
         t.add_argument("--preset", default="smoke", choices=("smoke", "paper"),
-                       help="smoke: one short sit motion, 1 seed, tiny PPO (2-core CPU); paper: 4 motions x 3 seeds (GPU)")
-        t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz) instead of the procedural motions; "
-                                                        "its sit / lie clips are used, cropped to the interaction")
+                       help="smoke: one short procedural sit, 1 seed, tiny PPO (2-core CPU); paper: the SAMP sit / lie "
+                            "clips of ../shared/data/motions x 3 seeds (plus the procedural suite for table1_procedural)")
+        t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz; its sit / lie clips run whole), or "
+                                                        "'proc' for the procedural motions (default: paper -> the SAMP clips, smoke -> proc)")
+        t.add_argument("--no-procedural", action="store_true", help="table1 on clips: skip the procedural runs of table1_procedural")
         t.add_argument("--root", default="runs", help="where run folders go (default runs/)")
         t.add_argument("--results", default=None, help="output folder (default: results/ for paper, runs/<suite>/results/ for smoke)")
         t.add_argument("--no-media", action="store_true", help="skip recordings, videos and plots")

@@ -47,6 +47,7 @@ ABLATION_METHODS = (
     Method("no_pose_prior", "no pose prior", "layout", "no_pose_prior"),
     Method("plain_rl", "plain RL", "layout", "plain_rl"),
     Method("no_contact_gate", "no contact gate", "layout", "no_contact_gate"),
+    Method("prior_paper_eq5", "prior as Eq. 5", "layout", "prior_paper_eq5"),
 )
 SUITES = {"table1": TABLE1_METHODS, "ablation": ABLATION_METHODS}
 
@@ -66,6 +67,11 @@ class Preset:
     """``--set`` overrides of INFERACT layout runs (layout config keys)."""
     media_size: tuple[int, int] = (320, 240)
     """Width, height of per-run videos (multiples of 16 for H.264)."""
+    num_slots: int = 1
+    """Object slots of every physics run (SUMMON in physics and the layout runs alike, so their controllers
+    start from the same network); layout runs place L <= num_slots objects, L from the pose clusters."""
+    real_motions: bool = False
+    """Run on the SAMP clips (:data:`DATA_MOTIONS`) unless ``--motions`` says otherwise."""
 
 
 # PPO sizes known to work on a 2-core CPU (the MJX env hangs at 32 envs x 16 steps there).
@@ -74,9 +80,13 @@ _SMOKE_PPO = ("ppo.num_envs=8", "ppo.unroll_length=4", "ppo.num_minibatches=2", 
 PRESETS = {
     "smoke": Preset("smoke", ("proc:sit:0.45",), (0,), tracker_set=_SMOKE_PPO + ("eval_interval=0",),
                     layout_set=_SMOKE_PPO),
-    "paper": Preset("paper", ("proc:sit:0.25", "proc:sit:0.45", "proc:sit:0.75", "proc:lie:0.2"), (0, 1, 2),
-                    media_size=(480, 368)),
+    "paper": Preset("paper", ("proc:sit:0.25", "proc:sit:0.45", "proc:sit:0.75", "proc:lie:0.2", "proc:sit_lie:0.45"),
+                    (0, 1, 2), media_size=(480, 368), num_slots=3, real_motions=True),
 }
+DATA_MOTIONS = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "motions"
+"""The SAMP clips beside the checkout (``../shared/data/motions``), licensed data read in place."""
+PROCEDURAL = "proc"
+"""``--motions proc``: the procedural suite instead of the clips."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +101,8 @@ class EvalMotion:
     """Interaction of the clip: 'sit' or 'lie'."""
     file: str | None = None
     """A motion file for CLIs that need one (kinematic SUMMON): the clip itself, or the procedural motion saved as .npz."""
+    crop: str = "none"
+    """Clips run whole (the approach walk included, as the paper's clips do), never cropped to the interaction."""
 
 
 @dataclass(frozen=True)
@@ -132,13 +144,13 @@ def procedural_motion(spec: str) -> EvalMotion:
         height, seed = float(parts[2]), int(parts[3]) if len(parts) == 4 else 0
     except ValueError:
         raise InferactError(f"procedural motion spec {spec!r}: height must be a number and seed an integer") from None
-    if parts[1] not in ("sit", "lie"):
-        raise InferactError(f"evaluation motions are sit or lie interactions, got {spec!r}")
+    if parts[1] not in ("sit", "lie", "sit_lie"):
+        raise InferactError(f"evaluation motions are sit, lie or sit_lie interactions, got {spec!r}")
     return EvalMotion(f"{parts[1]}_h{height:.2f}_s{seed}", spec, parts[1])
 
 
 def folder_motions(folder: str | Path) -> list[EvalMotion]:
-    """Every clip of ``folder`` whose first interaction window is sit or lie (cropped to it by the CLIs)."""
+    """Every clip of ``folder`` whose first interaction window is sit or lie (run whole by the CLIs)."""
     from inferact.motion.crop import interaction_windows
     from inferact.motion.load import load_motion
 
@@ -158,11 +170,31 @@ def folder_motions(folder: str | Path) -> list[EvalMotion]:
     return out
 
 
+def motions_source(preset: Preset, motions_dir: str | Path | None) -> str | Path:
+    """Where a suite's motions come from: a folder of clips or :data:`PROCEDURAL`. A preset with real motions
+    and no ``--motions`` reads :data:`DATA_MOTIONS`; missing data is an error that names the fallback."""
+    if motions_dir:
+        return PROCEDURAL if str(motions_dir) == PROCEDURAL else Path(motions_dir)
+    if not preset.real_motions:
+        return PROCEDURAL
+    if not DATA_MOTIONS.is_dir():
+        raise InferactError(f"the {preset.name} preset runs on the SAMP clips in {DATA_MOTIONS}, which is missing; "
+                            f"pass --motions DIR (a folder of clips) or --motions proc for the procedural suite")
+    return DATA_MOTIONS
+
+
 def evaluation_motions(preset: Preset, motions_dir: str | Path | None = None, root: str | Path = "runs",
                        suite: str = "table1") -> list[EvalMotion]:
-    """The preset's procedural motions (with their .npz path under ``<root>/<suite>/motions/``), or a folder's clips."""
-    if motions_dir:
-        return folder_motions(motions_dir)
+    """The suite's motions: a folder's sit / lie clips (see :func:`motions_source`) or the preset's procedural
+    motions (with their .npz path under ``<root>/<suite>/motions/``)."""
+    source = motions_source(preset, motions_dir)
+    if source != PROCEDURAL:
+        return folder_motions(source)
+    return procedural_suite(preset, root, suite)
+
+
+def procedural_suite(preset: Preset, root: str | Path = "runs", suite: str = "table1") -> list[EvalMotion]:
+    """The preset's procedural motions, each with the .npz file the kinematic SUMMON cell reads."""
     motions = [procedural_motion(spec) for spec in preset.procedural]
     return [EvalMotion(m.name, m.spec, m.kind, str(Path(root) / suite / "motions" / f"{m.name}.npz")) for m in motions]
 
@@ -178,18 +210,17 @@ def cell_command(method: Method, motion: EvalMotion, seed: int, preset: Preset, 
     """The CLI call of one cell (``program`` is how ``inferact`` is started, e.g. ``(python, -m, inferact)``)."""
     out = ("--out", str(run_dir))
     if method.kind == "summon":
-        # every object is tried (no class given), as SUMMON would on a real clip
-        crop = () if motion.spec.startswith("proc:") else ("--crop", "auto")
-        return program + ("baseline", "summon", "--motion", str(motion.file)) + crop + out
-    common = ("--motion", motion.spec, "--preset", preset.name, "--seed", str(seed), "--quiet")
+        # the whole clip; object classes per contact cluster from the motion (the ContactFormer stand-in)
+        return program + ("baseline", "summon", "--motion", str(motion.file)) + out
+    crop = () if motion.spec.startswith("proc:") else ("--crop", motion.crop)
+    common = ("--motion", motion.spec, "--preset", preset.name, "--seed", str(seed), "--quiet") + crop
+    slots = (f"env.num_slots={preset.num_slots}",)
     if method.kind == "summon_physics":
         # the kinematic SUMMON cell's layout (same motion, seed 0: SUMMON is deterministic), so both rows share it
         layout = ("--layout", str(summon_dir)) if summon_dir is not None else ()
-        return program + ("baseline", "summon-physics") + common + layout + out + \
-            (("--set",) + preset.tracker_set if preset.tracker_set else ())
+        return program + ("baseline", "summon-physics") + common + layout + out + ("--set",) + preset.tracker_set + slots
     if method.kind == "layout":
-        return program + ("layout", "train", "--variant", str(method.variant)) + common + out + \
-            (("--set",) + preset.layout_set if preset.layout_set else ())
+        return program + ("layout", "train", "--variant", str(method.variant)) + common + out + ("--set",) + preset.layout_set + slots
     raise InferactError(f"method {method.name!r} has unknown kind {method.kind!r}")
 
 
