@@ -22,7 +22,7 @@ def register(subparsers) -> None:
     p = sub.add_parser("summon", help="SUMMON's kinematic object placement from contact points")
     p.add_argument("--motion", required=True, help="motion file (.npy SkeletonMotion or inferact .npz)")
     p.add_argument("--objects", default="builtin", help="candidate objects: builtin or a folder of object JSONs / meshes")
-    p.add_argument("--category", choices=CATEGORIES, default=None, help="object class to place (default: try every object)")
+    p.add_argument("--category", choices=CATEGORIES, default=None, help="object class for every cluster (default: per contact cluster from its poses: seat or bed)")
     p.add_argument("--fps", type=float, default=30.0, help="resample the motion to this rate (default 30)")
     p.add_argument("--crop", choices=("auto",), default=None, help="crop a .npy clip to its detected sit/lie window")
     p.add_argument("--out", required=True, help="run folder for layout.json, summon.json and top_view.png")
@@ -72,8 +72,13 @@ def run_summon_command(args) -> int:
     render_top_view(out / "top_view.png", body.points, result.contact_points, result.placed(candidate_objects(objects, args.category)), motion, title)
     if result.status == STATUS_OK:
         for c in result.clusters:
-            print(f"cluster {c.cluster}: {c.object} at x={c.x:.3f} y={c.y:.3f} yaw={c.yaw:.3f} (loss {c.loss:.4f})")
-        print(f"non-collision {result.non_collision:.3f} -> {'success' if result.success else 'failure'}")
+            print(f"cluster {c.cluster} ({c.object_class or 'any class'}, {c.interaction_s:.1f} s): {c.object} at "
+                  f"x={c.x:.3f} y={c.y:.3f} yaw={c.yaw:.3f} (loss {c.loss:.4f})")
+        for d in result.dropped_clusters:
+            print(f"dropped a cluster of {d['num_points']} points ({d['interaction_s']:.1f} s of contact: no interaction)")
+        capsules = "" if result.non_collision_capsules is None else f" (capsule surface: {result.non_collision_capsules:.3f})"
+        print(f"non-collision {result.non_collision:.3f} on the {result.score_surface} body{capsules} -> "
+              f"{'success' if result.success else 'failure'}")
     else:
         print(result.message)
     print(f"wrote {out / 'layout.json'}, {out / 'summon.json'}, {out / 'top_view.png'}")

@@ -82,11 +82,12 @@ def seated_thigh_mask(body: BodyPoints, parts: np.ndarray, body_pos: np.ndarray,
 
 def contact_points(
     body: BodyPoints, frames: np.ndarray, parts: np.ndarray, config: ContactConfig = ContactConfig(), body_pos: np.ndarray | None = None,
-) -> np.ndarray:
+    return_frames: bool = False,
+):
     """Pooled contact points (P, 3): the lowest, downward-facing surface patch of each contact body in its contact frames.
 
     ``body_pos`` (T, 15, 3): the motion's body frame positions, needed to trim seated thighs
-    (no trimming when None).
+    (no trimming when None). ``return_frames``: also the (P,) frame index of each point.
     """
     frames, parts = check_contact_estimate(frames, parts, body.points.shape[0])
     z = np.where(body.on_surface, body.points[..., 2], np.inf)
@@ -102,6 +103,8 @@ def contact_points(
     )
     if body_pos is not None and config.seated_thigh_fraction < 1.0:
         select &= seated_thigh_mask(body, parts, body_pos, config.seated_thigh_fraction)
+    if return_frames:
+        return body.points[select], np.nonzero(select)[0]
     return body.points[select]
 
 

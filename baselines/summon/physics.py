@@ -28,9 +28,9 @@ def resolve_layout_path(layout: str) -> Path:
 
 
 def layout_non_collision(motion, layout_path: Path, objects) -> tuple[float | None, list[dict]]:
-    """Non-collision score of ``motion`` against the layout file, and its slots as dicts."""
-    from baselines.summon.body_geometry import motion_body_points
-    from baselines.summon.noncollision import non_collision_score
+    """Non-collision score of ``motion`` against the layout file (on the SMPL-dense inflated body, as the
+    kinematic row scores it), and its slots as dicts."""
+    from baselines.summon.dense_body import dense_non_collision_per_frame
     from inferact.scene.layout_io import load_layout
 
     layout = load_layout(layout_path, objects=objects)
@@ -39,8 +39,7 @@ def layout_non_collision(motion, layout_path: Path, objects) -> tuple[float | No
     slots = [{"object": s.object, "x": s.placement.x, "y": s.placement.y, "yaw": s.placement.yaw} for s in layout.slots if s.object]
     if not placed:
         return None, slots
-    body = motion_body_points(motion.qpos)
-    return non_collision_score(body.points, body.on_surface, placed), slots
+    return float(dense_non_collision_per_frame(motion.qpos, placed).mean()), slots
 
 
 def run_summon_stage(motion, objects, category: str | None, out: Path) -> Path:
@@ -97,8 +96,8 @@ def run_physics_command(args) -> int:
     if args.layout:
         layout_path = resolve_layout_path(args.layout)
     else:
-        category = args.category if args.category else (motion.layout[0].category if motion.layout else None)
-        layout_path = run_summon_stage(motion, objects, category, out / "summon")
+        # classes per contact cluster from the motion (never the procedural ground truth's category)
+        layout_path = run_summon_stage(motion, objects, args.category, out / "summon")
     cfg = build_config(track_args(args, layout_path))  # every input validated before anything compiles
     st = setup(cfg)
     warn_if_cpu_stall_risk(st.config.ppo.num_envs)
@@ -123,7 +122,7 @@ def register(sub) -> None:
     p = sub.add_parser("summon-physics", help="train the imitation controller with SUMMON's layout fixed; tracking score and success")
     p.add_argument("--motion", required=True, help="motion file (.npy / .npz) or proc:KIND:HEIGHT[:SEED]")
     p.add_argument("--layout", default=None, help="use this SUMMON run folder's layout.json (or a layout file) instead of running SUMMON")
-    p.add_argument("--category", default=None, choices=CATEGORIES, help="object class for SUMMON (default: the procedural ground truth's, else every object)")
+    p.add_argument("--category", default=None, choices=CATEGORIES, help="object class for SUMMON (default: per contact cluster from the motion's poses)")
     p.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
     p.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="PPO preset (smoke: CPU minutes; paper: GPU)")
     p.add_argument("--seed", type=int, default=0)

@@ -1,4 +1,15 @@
-"""SUMMON end to end on one motion: contact clusters -> one placed object per cluster -> scores."""
+"""SUMMON end to end on one motion: contact clusters -> one object class and one placed object per cluster -> scores.
+
+SUMMON picks each cluster's object class from ContactFormer's per-vertex semantic labels. The
+stand-in here uses the motion only (:func:`cluster_class`): the pose of the frames whose contact
+points make up the cluster, as the kinematic contact estimate labels them, seated (pelvis low,
+torso upright: chair, sofa or stool) or lying (torso near horizontal: bed). Clusters carried by
+less than ``min_interaction_s`` of contact frames are no interaction and are dropped.
+
+The non-collision score is computed twice: on the inflated, SMPL-dense body of
+:mod:`baselines.summon.dense_body` (``non_collision``, the faithful score that decides success)
+and on the humanoid's own capsule surface (``non_collision_capsules``, the figure before issue 14).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from baselines.summon.body_geometry import BodyPoints, posed_body_points
+from baselines.summon.dense_body import dense_body, dense_non_collision_per_frame
 from baselines.summon.contacts import ContactConfig, cluster_contacts, contact_points, voxel_downsample
 from baselines.summon.noncollision import SUCCESS_THRESHOLD, kinematic_success, non_collision_per_frame
 from baselines.summon.placement import PlacementConfig, fit_cluster, search_span
@@ -39,6 +51,12 @@ class SummonConfig:
     """Give the placement the sitter's heading (see ``PlacementConfig.heading_tolerance_deg``)."""
     success_threshold: float = SUCCESS_THRESHOLD
     """Kinematic success: non-collision score at least this."""
+    object_classes: bool = True
+    """Choose each cluster's candidates from its pose-based class (the ContactFormer stand-in); False: every object."""
+    min_interaction_s: float = 1.0
+    """A cluster whose points come from fewer seconds of contact frames than this is dropped (no interaction)."""
+    dense_score: bool = True
+    """Also score non-collision on the inflated SMPL-dense body (the faithful score; it decides success)."""
 
 
 @dataclass
@@ -59,6 +77,10 @@ class ClusterPlacement:
     grid_loss: float
     candidates: list[dict]
     """Every candidate's refined loss, best first: [{"object", "loss"}]."""
+    object_class: str | None = None
+    """Pose-based class of the cluster: 'seat' or 'bed' (None: every object was a candidate)."""
+    interaction_s: float = 0.0
+    """Seconds of contact frames whose points make up the cluster."""
 
 
 @dataclass
@@ -81,6 +103,12 @@ class SummonResult:
     contact_points: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
     """Downsampled contact points that entered the clusters (for the render)."""
     non_collision_per_frame: np.ndarray | None = field(repr=False, default=None)
+    non_collision_capsules: float | None = None
+    """The same score on the humanoid's capsule surface (the old, thin-body figure)."""
+    score_surface: str = "capsules"
+    """Which body ``non_collision`` (and success) is scored on: 'dense_inflated' or 'capsules'."""
+    dropped_clusters: list[dict] = field(default_factory=list)
+    """Clusters dropped as too short to be an interaction: [{"num_points", "centroid", "interaction_s"}]."""
 
     def layout_json(self) -> dict:
         return {"slots": [{"object": c.object, "x": c.x, "y": c.y, "yaw": c.yaw} for c in self.clusters]}
@@ -96,7 +124,11 @@ class SummonResult:
             "object": self.clusters[0].object if self.clusters else None,
             "placement": [self.clusters[0].x, self.clusters[0].y, self.clusters[0].yaw] if self.clusters else None,
             "non_collision": self.non_collision,
+            "non_collision_capsules": self.non_collision_capsules,
+            "score_surface": self.score_surface,
             "success": self.success,
+            "classes": [c.object_class for c in self.clusters],
+            "dropped_clusters": self.dropped_clusters,
             "placement_error": self.placement_error,
             "timings": self.timings,
         }
@@ -104,6 +136,39 @@ class SummonResult:
     def placed(self, objects: list[ObjectSpec]) -> list[tuple[ObjectSpec, Placement]]:
         by_name = {o.name: o for o in objects}
         return [(by_name[c.object], Placement(c.x, c.y, c.yaw)) for c in self.clusters]
+
+
+CLASS_CATEGORIES = {"seat": ("chair", "sofa", "stool"), "bed": ("bed",)}
+"""Object categories each pose-based class may take (the ContactFormer stand-in's semantic labels)."""
+LIE_FRACTION = 0.5
+"""A cluster is 'bed' when more than this fraction of its contact frames are lying frames."""
+
+
+def cluster_class(pose: np.ndarray, frames: np.ndarray) -> str:
+    """'bed' when most of ``frames`` are lying (torso near horizontal), else 'seat' (seated: pelvis over knees)."""
+    from inferact.motion.crop import POSE_LIE
+
+    lying = np.asarray(pose)[frames] == POSE_LIE
+    return "bed" if len(frames) and lying.mean() > LIE_FRACTION else "seat"
+
+
+def class_candidates(objects: list[ObjectSpec], object_class: str) -> list[ObjectSpec]:
+    """The objects of a pose-based class; every object when the set has none of its categories."""
+    chosen = [o for o in objects if o.category in CLASS_CATEGORIES[object_class]]
+    return chosen or list(objects)
+
+
+def cluster_frames(pooled: np.ndarray, pooled_frames: np.ndarray, clusters: list[np.ndarray], reach: float) -> list[np.ndarray]:
+    """Per cluster, the frames whose pooled contact points lie within ``reach`` of the cluster's points."""
+    from scipy.spatial import cKDTree
+
+    if not clusters:
+        return []
+    labels = np.concatenate([np.full(len(c), i) for i, c in enumerate(clusters)])
+    dist, idx = cKDTree(np.concatenate(clusters)).query(pooled, distance_upper_bound=reach)
+    near = np.isfinite(dist)
+    owner = np.where(near, labels[np.minimum(idx, len(labels) - 1)], -1)
+    return [np.unique(pooled_frames[owner == i]) for i in range(len(clusters))]
 
 
 def candidate_objects(objects: list[ObjectSpec], category: str | None) -> list[ObjectSpec]:
@@ -230,44 +295,63 @@ def run_summon(
     timings["body_points_s"] = time.perf_counter() - t0
 
     t = time.perf_counter()
-    pooled = contact_points(body, contacts.frames, contacts.parts, config.contact, motion.body_pos)
+    pooled, pooled_frames = contact_points(body, contacts.frames, contacts.parts, config.contact, motion.body_pos, return_frames=True)
     down = voxel_downsample(pooled, config.contact.voxel)
     clusters = cluster_contacts(down, config.contact)
+    frames_of = cluster_frames(pooled, pooled_frames, clusters, 2 * config.contact.voxel)
+    seconds = [len(f) / motion.fps for f in frames_of]
+    dropped = [{"num_points": len(c), "centroid": c.mean(0).tolist(), "interaction_s": s_}
+               for c, s_ in zip(clusters, seconds) if s_ < config.min_interaction_s]
+    kept = [i for i, s_ in enumerate(seconds) if s_ >= config.min_interaction_s]
+    clusters, frames_of, seconds = [clusters[i] for i in kept], [frames_of[i] for i in kept], [seconds[i] for i in kept]
+    pose = getattr(contacts, "pose", None)
+    if pose is None and config.object_classes and category is None:
+        from inferact.motion.crop import WindowConfig, pose_labels
+
+        pose = pose_labels(motion, WindowConfig())
     timings["contacts_s"] = time.perf_counter() - t
     if not clusters:
-        why = "no contact frames" if not np.any(contacts.frames) else f"{len(down)} contact points formed no cluster"
+        why = ("no contact frames" if not np.any(contacts.frames) else
+               f"{len(down)} contact points formed no cluster lasting {config.min_interaction_s} s")
         timings["total_s"] = time.perf_counter() - t0
         return SummonResult(
             motion.name, STATUS_NO_CONTACT, f"no contact found in motion {motion.name!r} ({why}); nothing placed",
-            category, [], None, None, placement_errors(motion, [], specs), timings, down,
+            category, [], None, None, placement_errors(motion, [], specs), timings, down, dropped_clusters=dropped,
         )
 
     prims = select_frames(body_primitives(geom_pos, geom_mat), keyframes(motion.body_pos, config.keyframe_motion))
     placements, t_sdf, t_fit = [], 0.0, 0.0
     for ci, pts in enumerate(clusters):
         t = time.perf_counter()
-        lo, hi = _sdf_region(pts.mean(0), specs, config)
+        object_class = cluster_class(pose, frames_of[ci]) if (config.object_classes and category is None) else None
+        cands = class_candidates(specs, object_class) if object_class else specs
+        lo, hi = _sdf_region(pts.mean(0), cands, config)
         grid = body_sdf_grid(prims, lo, hi, config.sdf_voxel, config.sdf_truncation)
         t_sdf += time.perf_counter() - t
         t = time.perf_counter()
         heading = sitter_heading(motion, contacts.frames, pts.mean(0)) if config.heading_prior else None
-        fits = sorted(fit_cluster(pts, grid, specs, config.placement, heading), key=lambda f: f.loss)
+        fits = sorted(fit_cluster(pts, grid, cands, config.placement, heading), key=lambda f: f.loss)
         t_fit += time.perf_counter() - t
         best = fits[0]
-        spec = next(s for s in specs if s.name == best.object)
+        spec = next(s for s in cands if s.name == best.object)
         placements.append(ClusterPlacement(
             ci, len(pts), pts.mean(0).tolist(), best.object, spec.category, best.x, best.y, best.yaw, best.loss,
             best.contact_loss, best.penetration_loss, best.grid_loss, [{"object": f.object, "loss": f.loss} for f in fits],
+            object_class, seconds[ci],
         ))
     timings["sdf_s"], timings["placement_s"] = t_sdf, t_fit
 
     by_name = {o.name: o for o in specs}
     placed = [(by_name[c.object], Placement(c.x, c.y, c.yaw)) for c in placements]
-    per_frame = non_collision_per_frame(body.points, body.on_surface, placed)
+    capsules = non_collision_per_frame(body.points, body.on_surface, placed)
+    t = time.perf_counter()
+    per_frame = dense_non_collision_per_frame(motion.qpos, placed, dense_body()) if config.dense_score else capsules
+    timings["dense_score_s"] = time.perf_counter() - t
     score = float(per_frame.mean())
     timings["total_s"] = time.perf_counter() - t0
     return SummonResult(
         motion.name, STATUS_OK, f"placed {len(placements)} object(s)", category, placements, score,
         kinematic_success(score, config.success_threshold), placement_errors(motion, placements, specs), timings,
-        np.concatenate(clusters), per_frame,
+        np.concatenate(clusters), per_frame, float(capsules.mean()), "dense_inflated" if config.dense_score else "capsules",
+        dropped,
     )

@@ -32,8 +32,11 @@ def _media_fresh(run_dir: Path) -> bool:
     return json.loads(stamp.read_text()).get("summary_mtime") == summary.stat().st_mtime
 
 
-def run_cells(cells, program: tuple[str, ...]) -> tuple[list, list]:
-    """Launch every pending cell (SUMMON first: SUMMON in physics reads its layout); returns (ran, failed)."""
+def run_cells(cells, program: tuple[str, ...], minutes: float | None = None) -> tuple[list, list]:
+    """Launch every pending cell (SUMMON first: SUMMON in physics reads its layout); returns (ran, failed).
+
+    ``minutes``: each physics run trains at most this long in this call (``--minutes``; not part of the
+    cell's identity, so the next call resumes the stopped runs)."""
     from inferact.harness.devices import RunSpec, launch_runs
     from inferact.harness.suites import check_cell, mark_cell
 
@@ -49,7 +52,8 @@ def run_cells(cells, program: tuple[str, ...]) -> tuple[list, list]:
         specs = []
         for c in phase:
             mark_cell(c)
-            specs.append(RunSpec(c.name, c.command, log_path=c.run_dir / "run.log"))
+            budget = ("--minutes", f"{minutes:g}") if (minutes and c.method.physics) else ()
+            specs.append(RunSpec(c.name, c.command + budget, log_path=c.run_dir / "run.log"))
 
         def done(outcome):
             status = "ok" if outcome.ok else f"FAILED (exit {outcome.returncode}; see {outcome.spec.log_path})"
@@ -129,6 +133,20 @@ def _results_dir(args, suite: str) -> Path:
     return Path("results") if args.preset == "paper" else Path(args.root) / suite / "results"
 
 
+def select_methods(cells, methods: str | None):
+    """The cells of the comma-separated ``methods`` (all when None); SUMMON in physics brings the SUMMON cell it reads."""
+    if not methods:
+        return cells
+    names = {c.method.name for c in cells}
+    chosen = {m.strip() for m in methods.split(",") if m.strip()}
+    unknown = sorted(chosen - names)
+    if unknown:
+        raise InferactError(f"--methods: unknown method {unknown[0]!r}; this suite has {', '.join(dict.fromkeys(c.method.name for c in cells))}")
+    if "summon_physics" in chosen:
+        chosen.add("summon")
+    return [c for c in cells if c.method.name in chosen]
+
+
 def cmd_suite(args) -> int:
     from inferact.harness.suites import (PROCEDURAL, SUITES, evaluation_motions, expand_suite, get_preset, motions_source,
                                          procedural_suite, write_procedural_files)
@@ -140,10 +158,13 @@ def cmd_suite(args) -> int:
     root = Path(args.root)
     source = motions_source(preset, args.motions)  # missing data: one-line error naming --motions proc
     motions = evaluation_motions(preset, args.motions, root, suite)
-    cells = expand_suite(suite, preset, root=root, program=program, motions=motions)
+    if args.minutes is not None and not args.minutes > 0:
+        raise InferactError(f"--minutes must be > 0, got {args.minutes}")
+    cells = select_methods(expand_suite(suite, preset, root=root, program=program, motions=motions), args.methods)
     # Table 1 on clips keeps the procedural suite beside it: its ground truth gives the placement error
     proc_motions = procedural_suite(preset, root, suite) if suite == "table1" and source != PROCEDURAL and not args.no_procedural else []
-    proc_cells = expand_suite(suite, preset, root=root, program=program, motions=proc_motions) if proc_motions else []
+    proc_cells = select_methods(expand_suite(suite, preset, root=root, program=program, motions=proc_motions),
+                                args.methods) if proc_motions else []
     results = _results_dir(args, suite)
     print(f"suite {suite} ({preset.name}): {len(cells)} runs over {len(motions)} motions "
           f"({', '.join(m.name for m in motions)}) x seeds {list(preset.seeds)}; runs under {root / suite}")
@@ -151,7 +172,7 @@ def cmd_suite(args) -> int:
         print(f"  + {len(proc_cells)} runs on the procedural motions ({', '.join(m.name for m in proc_motions)}) for "
               f"table1_procedural (--no-procedural skips them)")
     write_procedural_files(motions + proc_motions)
-    _, failed = run_cells(cells + proc_cells, program)
+    _, failed = run_cells(cells + proc_cells, program, args.minutes)
     media_failed = [] if args.no_media else run_media_jobs(cells + proc_cells, program, *preset.media_size)
     outputs = []
     what = "procedural motions (NOT the paper's SAMP clips)" if source == PROCEDURAL else f"clips of {source}, whole"
@@ -230,6 +251,9 @@ def register(sub) -> None:
                             "clips of ../shared/data/motions x 3 seeds (plus the procedural suite for table1_procedural)")
         t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz; its sit / lie clips run whole), or "
                                                         "'proc' for the procedural motions (default: paper -> the SAMP clips, smoke -> proc)")
+        t.add_argument("--methods", default=None, help="comma-separated subset of the suite's methods, e.g. full,plain_rl")
+        t.add_argument("--minutes", type=float, default=None,
+                       help="train each physics run at most this long in this call; rerun to continue (equal budgets)")
         t.add_argument("--no-procedural", action="store_true", help="table1 on clips: skip the procedural runs of table1_procedural")
         t.add_argument("--root", default="runs", help="where run folders go (default runs/)")
         t.add_argument("--results", default=None, help="output folder (default: results/ for paper, runs/<suite>/results/ for smoke)")

@@ -195,6 +195,10 @@ def initial_placement(st) -> list[dict]:
                "region_centre": st.frame.centre[m].tolist(), "region_half_extent": half.tolist()}
         if motion.layout:
             rec["mean_to_gt_m"] = [float(math.hypot(mean_xy[0] - g.x, mean_xy[1] - g.y)) for g in motion.layout]
+        labels = st.kinematic_labels[m]
+        if labels.any():  # for clips without ground truth: how far the start is from where the body is supported
+            pelvis = motion.qpos[labels, :2].mean(0)
+            rec["mean_to_contact_pelvis_m"] = float(math.hypot(*(mean_xy - pelvis)))
         out.append(rec)
     return out
 
