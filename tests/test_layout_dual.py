@@ -45,6 +45,12 @@ def test_smoke_run_writes_every_output(run_dir):
         assert key in summary, key
     assert summary["finished"] and summary["variant"] == "full" and 0.0 <= summary["success"] <= 1.0
     assert summary["gt_support_height"] == pytest.approx(0.45)
+    # the curve points: the deterministic evaluation at fixed intervals (smoke: 2 points over 6 iterations),
+    # the last one the same program and layout as the final summary
+    evals = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines() if '"kind": "eval"' in line]
+    assert [e["iteration"] for e in evals] == [3, 6]
+    assert evals[-1]["tracking_score"]["sit_h0.45_s0"] == pytest.approx(summary["tracking_score"], abs=1e-6)
+    assert "mean_to_gt_m" in summary["initial_placement"] and summary["num_objects"] == 1
 
 
 def test_rerun_of_a_finished_run_does_nothing(run_dir, capsys):

@@ -118,7 +118,9 @@ def test_placement_recovers_known_chair_pose():
     contacts = SimpleNamespace(frames=np.ones(motion.num_frames, bool), parts=parts)
     # whole thighs as contacts (the seated-thigh trim is the contact selection's business, not the fit's)
     # and the plain squared contact distance: the snug seat pins the pose exactly
-    config = SummonConfig(contact=ContactConfig(seated_thigh_fraction=1.0), placement=PlacementConfig(contact_robust_rho=0.0))
+    # (a 6-frame clip: no interaction-length filter, no pose class; both have tests of their own)
+    config = SummonConfig(contact=ContactConfig(seated_thigh_fraction=1.0), placement=PlacementConfig(contact_robust_rho=0.0),
+                          min_interaction_s=0.0, object_classes=False)
     result = run_summon(motion, [CHAIR, STOOL], contacts=contacts, config=config)
     assert result.status == STATUS_OK and len(result.clusters) == 1
     c = result.clusters[0]
@@ -171,3 +173,52 @@ def test_cli_no_contact_motion(tmp_path, capsys):
 def test_default_config_is_the_published_one():
     p = SummonConfig().placement
     assert (p.contact_weight, p.yaw_step_deg, p.grid_size, p.lr, p.steps) == (100.0, 10.0, 11, 0.003, 200)
+
+
+def test_dense_inflated_body_sees_a_seat_the_capsules_miss():
+    from baselines.summon.dense_body import SMPL_BODY_VOLUME, dense_body, dense_non_collision_per_frame
+
+    body = dense_body()
+    assert 0.005 < body.inflation < 0.05  # a couple of centimetres of flesh over the capsules
+    assert len(body.points) > 3 * len(local_samples(0.03).points)
+    q = seated_qpos(0.0, 0.0, 0.0, T=2)
+    pos, mat = geom_poses(q)
+    caps = posed_body_points(pos, mat)
+    # a seat top 1 cm above the thigh capsules' undersides: thin capsules barely touch it, a fleshy body sinks in
+    seat = ObjectSpec("slab", "chair", (Box((0.15, 0.0, (SEAT_H + 0.01) / 2), (0.2, 0.2, (SEAT_H + 0.01) / 2)),), SEAT_H + 0.01)
+    placed = [(seat, Placement(0.0, 0.0, 0.0))]
+    thin = non_collision_per_frame(caps.points, caps.on_surface, placed)
+    dense = dense_non_collision_per_frame(q, placed, body)
+    assert dense.shape == (2,) and (dense < thin - 0.02).all()
+    assert (dense_non_collision_per_frame(q, [(seat, Placement(5.0, 5.0, 0.0))], body) == 1.0).all()
+    assert SMPL_BODY_VOLUME == pytest.approx(0.07)
+
+
+def test_cluster_class_and_interaction_length():
+    from baselines.summon.run import CLASS_CATEGORIES, class_candidates, cluster_class, cluster_frames
+    from inferact.motion.crop import POSE_LIE, POSE_SIT
+
+    pose = np.array([POSE_SIT] * 10 + [POSE_LIE] * 30)
+    assert cluster_class(pose, np.arange(0, 10)) == "seat" and cluster_class(pose, np.arange(5, 40)) == "bed"
+    bed = ObjectSpec("test_bed", "bed", (Box((0, 0, 0.25), (1.0, 0.45, 0.25)),), 0.5)
+    assert [o.name for o in class_candidates([CHAIR, bed], "bed")] == ["test_bed"]
+    assert [o.name for o in class_candidates([CHAIR, bed], "seat")] == ["test_chair"] and "sofa" in CLASS_CATEGORIES["seat"]
+    # pooled points from frames 0-2 (cluster near x=0) and frames 3-9 (cluster near x=2)
+    pooled = np.array([[0, 0, 0.4]] * 3 + [[2, 0, 0.4]] * 7, float)
+    frames = np.arange(10)
+    got = cluster_frames(pooled, frames, [pooled[:1], pooled[3:4]], 0.1)
+    assert [f.tolist() for f in got] == [[0, 1, 2], [3, 4, 5, 6, 7, 8, 9]]
+
+
+def test_short_contact_clusters_are_dropped():
+    hx, hy = 0.0, 0.0
+    motion = motion_from_qpos("seated", 30.0, seated_qpos(hx, hy, 0.0, T=20))
+    parts = np.zeros((motion.num_frames, sk.NUM_BODIES), bool)
+    parts[:, [sk.BODY_NAMES.index(n) for n in ("pelvis", "right_thigh", "left_thigh")]] = True
+    contacts = SimpleNamespace(frames=np.ones(motion.num_frames, bool), parts=parts, pose=np.ones(motion.num_frames, np.int8))
+    result = run_summon(motion, [CHAIR], contacts=contacts, config=SummonConfig(min_interaction_s=1.0))
+    assert result.status == STATUS_NO_CONTACT and len(result.dropped_clusters) == 1
+    assert result.dropped_clusters[0]["interaction_s"] == pytest.approx(20 / 30)
+    kept = run_summon(motion, [CHAIR], contacts=contacts, config=SummonConfig(min_interaction_s=0.5))
+    assert kept.status == STATUS_OK and kept.clusters[0].object_class == "seat"
+    assert kept.non_collision_capsules is not None and kept.score_surface == "dense_inflated"
