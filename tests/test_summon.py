@@ -184,12 +184,13 @@ def test_dense_inflated_body_sees_a_seat_the_capsules_miss():
     q = seated_qpos(0.0, 0.0, 0.0, T=2)
     pos, mat = geom_poses(q)
     caps = posed_body_points(pos, mat)
-    # a seat top 1 cm above the thigh capsules' undersides: thin capsules barely touch it, a fleshy body sinks in
-    seat = ObjectSpec("slab", "chair", (Box((0.15, 0.0, (SEAT_H + 0.01) / 2), (0.2, 0.2, (SEAT_H + 0.01) / 2)),), SEAT_H + 0.01)
+    # a seat top 1 cm below the thigh capsules' undersides: the capsules barely reach it, a body with flesh sinks in
+    top = SEAT_H - 0.01
+    seat = ObjectSpec("slab", "chair", (Box((0.15, 0.0, top / 2), (0.2, 0.2, top / 2)),), top)
     placed = [(seat, Placement(0.0, 0.0, 0.0))]
     thin = non_collision_per_frame(caps.points, caps.on_surface, placed)
     dense = dense_non_collision_per_frame(q, placed, body)
-    assert dense.shape == (2,) and (dense < thin - 0.02).all()
+    assert dense.shape == (2,) and (thin > 0.99).all() and (dense < thin - 0.02).all()
     assert (dense_non_collision_per_frame(q, [(seat, Placement(5.0, 5.0, 0.0))], body) == 1.0).all()
     assert SMPL_BODY_VOLUME == pytest.approx(0.07)
 
