@@ -85,3 +85,22 @@ def test_ablation_curves_from_deterministic_eval_records(tmp_path):
     assert png.read_bytes()[:4] == b"\x89PNG" and csv_path.read_text() == format_csv(curves)
     with pytest.raises(InferactError, match="no layout run"):
         write_curves(variant_curves(cells[2:]), tmp_path / "empty")
+
+
+def test_summon_capsule_row_and_placement_errors(tmp_path):
+    from inferact.harness.suites import expand_suite
+    from inferact.harness.table import SUMMON_CAPSULES, collect_records, format_markdown
+
+    cell = expand_suite("table1", "smoke", root=tmp_path, program=("inferact",))[0]
+    assert cell.method.kind == "summon"
+    cell.run_dir.mkdir(parents=True)
+    summon = {"success": True, "non_collision": 0.9, "non_collision_capsules": 0.8,
+              "placement_error": [{"gt": 0, "position_error": 0.3}]}
+    cell.summary_path.write_text(json.dumps(summon))
+    records, missing = collect_records([cell])
+    by = {r.method: r for r in records}
+    assert by["summon"].success == 1.0 and by[SUMMON_CAPSULES[0]].success == 0.0 and not missing
+    assert by["summon"].placement_error == pytest.approx(0.3)
+    rows = aggregate(records, [("summon", "SUMMON"), SUMMON_CAPSULES])
+    text = format_markdown(rows, aggregate(records, [("summon", "SUMMON"), SUMMON_CAPSULES], per_motion=True), "t")
+    assert "Placement error (m)" in text and "| 0.30 |" in text and "capsule-surface score" in text

@@ -75,7 +75,7 @@ def run_summon_command(args) -> int:
             print(f"cluster {c.cluster} ({c.object_class or 'any class'}, {c.interaction_s:.1f} s): {c.object} at "
                   f"x={c.x:.3f} y={c.y:.3f} yaw={c.yaw:.3f} (loss {c.loss:.4f})")
         for d in result.dropped_clusters:
-            print(f"dropped a cluster of {d['num_points']} points ({d['interaction_s']:.1f} s of contact: no interaction)")
+            print(f"dropped a cluster of {d['num_points']} points ({d['interaction_s']:.2f} s of contact: no interaction)")
         capsules = "" if result.non_collision_capsules is None else f" (capsule surface: {result.non_collision_capsules:.3f})"
         print(f"non-collision {result.non_collision:.3f} on the {result.score_surface} body{capsules} -> "
               f"{'success' if result.success else 'failure'}")

@@ -177,7 +177,7 @@ def cmd_suite(args) -> int:
     outputs = []
     what = "procedural motions (NOT the paper's SAMP clips)" if source == PROCEDURAL else f"clips of {source}, whole"
     if suite == "table1":
-        from inferact.harness.table import collect_records, write_table
+        from inferact.harness.table import SUMMON_CAPSULES, collect_records, write_table
 
         if not args.no_media:
             outputs += write_comparisons(cells, root, suite, *preset.media_size,
@@ -190,7 +190,8 @@ def cmd_suite(args) -> int:
                 print(f"no summary: {name}")
             if records or stem == "table1":
                 title = f"Table 1 (preset {preset.name}, {label}, seeds {list(preset.seeds)})"
-                outputs += write_table(records, [(m.name, m.label) for m in SUITES[suite]], results, title=title, stem=stem)
+                rows = [(m.name, m.label) for m in SUITES[suite]]
+                outputs += write_table(records, rows[:1] + [SUMMON_CAPSULES] + rows[1:], results, title=title, stem=stem)
     else:
         from inferact.harness.curves import variant_curves, write_curves
 

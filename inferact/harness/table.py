@@ -35,6 +35,8 @@ class RunRecord:
     seed: int
     tracking_score: float | None
     success: float
+    placement_error: float | None = None
+    """Metres from the placed object to the ground-truth one (mean over ground-truth objects), where known."""
 
 
 @dataclass(frozen=True)
@@ -51,20 +53,33 @@ class Row:
     n_runs: int
     paper_tracking_score: float | None = None
     paper_success_rate: float | None = None
+    placement_error: float | None = None
+
+
+SUMMON_CAPSULES = ("summon_capsules", "SUMMON, capsule-surface score (before issue 14)")
+"""The extra row: kinematic SUMMON's success on the humanoid's thin capsules instead of the SMPL-dense body."""
+
+
+def _mean_or_none(values) -> float | None:
+    vals = [float(v) for v in values if v is not None]
+    return float(np.mean(vals)) if vals else None
 
 
 def record_from_summary(method: str, kind: str, motion: str, seed: int, summary: dict) -> RunRecord:
     """A :class:`RunRecord` from a run's ``summary.json`` (``summon.json`` for kinematic SUMMON)."""
     if kind == "summon":
-        return RunRecord(method, motion, seed, None, float(bool(summary["success"])))
+        err = _mean_or_none(e.get("position_error") for e in summary.get("placement_error") or [])
+        return RunRecord(method, motion, seed, None, float(bool(summary["success"])), err)
     if kind == "layout" and "records" in summary:
         rec = next((r for r in summary["records"] if r["motion"] == motion), summary["records"][0])
-        return RunRecord(method, motion, seed, float(rec["tracking_score"]), float(rec["success"]))
+        err = _mean_or_none(rec.get("placement_errors_m", [rec.get("placement_error_m")]))
+        return RunRecord(method, motion, seed, float(rec["tracking_score"]), float(rec["success"]), err)
     return RunRecord(method, motion, seed, float(summary["tracking_score"]), float(summary["success"]))
 
 
 def collect_records(cells) -> tuple[list[RunRecord], list[str]]:
-    """Records of every suite cell with a summary, and the names of the cells without one."""
+    """Records of every suite cell with a summary, and the names of the cells without one. A kinematic SUMMON
+    cell also gives a :data:`SUMMON_CAPSULES` record (its old, capsule-surface score) when it has one."""
     records, missing = [], []
     for cell in cells:
         if not cell.summary_path.is_file():
@@ -72,6 +87,9 @@ def collect_records(cells) -> tuple[list[RunRecord], list[str]]:
             continue
         summary = json.loads(cell.summary_path.read_text())
         records.append(record_from_summary(cell.method.name, cell.method.kind, cell.motion.name, cell.seed, summary))
+        if cell.method.kind == "summon" and summary.get("non_collision_capsules") is not None:
+            records.append(RunRecord(SUMMON_CAPSULES[0], cell.motion.name, cell.seed, None,
+                                     float(summary["non_collision_capsules"] >= 0.85), records[-1].placement_error))
     return records, missing
 
 
@@ -104,7 +122,7 @@ def aggregate(records: Iterable[RunRecord], methods: Sequence[tuple[str, str]], 
             s, s_std = _stats([r.success for r in group])
             p = paper.get(name, {})
             rows.append(Row(name, label, motion, t, t_std, s, s_std, len(group),
-                            p.get("tracking_score"), p.get("success_rate")))
+                            p.get("tracking_score"), p.get("success_rate"), _mean_or_none(r.placement_error for r in group)))
     return rows
 
 
@@ -117,18 +135,27 @@ def _num(value: float | None) -> str:
 
 
 def format_markdown(rows: Sequence[Row], motion_rows: Sequence[Row], title: str) -> str:
+    errors = any(r.placement_error is not None for r in rows)  # ground truth known (procedural motions)
+    err_head, err_rule = (" Placement error (m) |", "---|") if errors else ("", "")
+
+    def err(r):
+        return f" {_num(r.placement_error)} |" if errors else ""
+
     lines = [f"# {title}", "",
              "Mean ± std over every run of a method (seeds × motions). SUMMON (kinematic) has no tracking score; "
-             "its success is non-collision ≥ 0.85.", "",
-             "| Method | Tracking score | Success rate | Paper tracking score | Paper success rate | Runs |",
-             "|---|---|---|---|---|---|"]
+             "its success is non-collision ≥ 0.85, scored on an SMPL-dense inflated body (paper/protocol.md); the "
+             "capsule-surface row is the same runs scored on the humanoid's thin capsules."
+             + (" Placement error: metres from the placed object to the ground-truth one." if errors else ""), "",
+             "| Method | Tracking score | Success rate | Paper tracking score | Paper success rate |" + err_head + " Runs |",
+             "|---|---|---|---|---|" + err_rule + "---|"]
     for r in rows:
         lines.append(f"| {r.label} | {_pm(r.tracking_score, r.tracking_score_std)} | {_pm(r.success_rate, r.success_rate_std)} | "
-                     f"{_num(r.paper_tracking_score)} | {_num(r.paper_success_rate)} | {r.n_runs} |")
-    lines += ["", "## Per motion", "", "| Method | Motion | Tracking score | Success rate | Runs |", "|---|---|---|---|---|"]
+                     f"{_num(r.paper_tracking_score)} | {_num(r.paper_success_rate)} |{err(r)} {r.n_runs} |")
+    lines += ["", "## Per motion", "", "| Method | Motion | Tracking score | Success rate |" + err_head + " Runs |",
+              "|---|---|---|---|" + err_rule + "---|"]
     for r in motion_rows:
         lines.append(f"| {r.label} | {r.motion} | {_pm(r.tracking_score, r.tracking_score_std)} | "
-                     f"{_pm(r.success_rate, r.success_rate_std)} | {r.n_runs} |")
+                     f"{_pm(r.success_rate, r.success_rate_std)} |{err(r)} {r.n_runs} |")
     return "\n".join(lines) + "\n"
 
 
