@@ -79,6 +79,11 @@ def _print_records(records: list[dict]) -> None:
         p = r["placement"] or [float("nan")] * 3
         print(f"{r['motion']}: {r['top_object']} p={r['top_object_prob']:.2f} h={r['support_height']:.2f} at "
               f"({p[0]:.2f}, {p[1]:.2f}, yaw {p[2]:.2f}){gt}  tracking {r['tracking_score']:.3f} success {r['success']:.2f}")
+        if len(r.get("layout", [])) > 1:  # several objects (L from the pose clusters): every slot and its error
+            for j, slot in enumerate(r["layout"]):
+                print(f"  slot {j}: {slot['object']} at ({slot['x']:.2f}, {slot['y']:.2f}, yaw {slot['yaw']:.2f})")
+            for g, err in zip(r.get("gt_layout", []), r.get("placement_errors_m", [])):
+                print(f"  ground-truth {g['category']}: nearest slot {err:.2f} m away")
 
 
 def evaluate_run(run_dir: Path, num_rollouts: int | None = None) -> dict:
