@@ -186,3 +186,16 @@ def test_paper_eq5_distance_compares_placements_themselves():
     q = jnp.array([[[1.0, 2.0, 0.5]]])
     centre = jnp.array([[[1.0, 1.0, 0.5 + 2 * math.pi - 0.1]]])
     assert float(pp.paper_eq5_sq_distance(q, centre)[0, 0]) == pytest.approx(1.0 + 0.01, abs=1e-5)
+
+
+def test_curve_interval_gives_at_least_ten_points_or_the_given_spacing():
+    import dataclasses
+
+    from inferact.layout.config import LayoutConfig, resolve_config
+    from inferact.layout.dual import curve_interval
+
+    cfg = resolve_config(LayoutConfig(preset="paper"), 32)
+    n = cfg.ppo.num_iterations
+    assert cfg.curve_points == 10 and n // curve_interval(cfg) >= 10
+    assert curve_interval(dataclasses.replace(cfg, curve_interval=25)) == 25
+    assert curve_interval(dataclasses.replace(cfg, curve_points=0)) == 0

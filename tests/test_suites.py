@@ -134,3 +134,21 @@ def test_killed_tracker_run_resumes_from_its_checkpoint(tmp_path):
     assert after and after[0] > 1 and after[0] - 1 in saved and after[0] - 1 <= last + 1, (saved, before, after)
     assert after[-1] == 40 and json.loads((out / "train_state.json").read_text())["iteration"] == 40
     assert json.loads((out / "summary.json").read_text())["finished"]
+
+
+def test_budget_and_curve_interval_go_to_the_launch_not_the_identity(tmp_path, monkeypatch):
+    import inferact.harness.devices as devices
+    from inferact.cli import build_parser
+    from inferact.harness.suite_cli import run_cells, select_methods
+
+    launched = []
+    monkeypatch.setattr(devices, "launch_runs", lambda specs, on_finish=None: launched.extend(specs) or [])
+    cells = select_methods(expand_suite("table1", "smoke", root=tmp_path, program=PROGRAM), "inferact,summon_physics")
+    assert [c.method.name for c in cells] == ["summon", "summon_physics", "inferact"]  # physics brings its SUMMON cell
+    run_cells(cells, PROGRAM, minutes=30, curve_interval=25)
+    by = {s.name.split("/")[1]: s.command for s in launched}
+    assert "--minutes" not in by["summon"] and by["summon_physics"][-2:] == ("--minutes", "30")
+    args = build_parser().parse_args(list(by["inferact"][1:]))
+    assert "curve_interval=25" in args.set and args.minutes == 30.0
+    assert all(json.loads((c.run_dir / "cell.json").read_text()) == c.identity() for c in cells)
+    assert "curve_interval=25" not in json.dumps(cells[2].identity())

@@ -32,11 +32,12 @@ def _media_fresh(run_dir: Path) -> bool:
     return json.loads(stamp.read_text()).get("summary_mtime") == summary.stat().st_mtime
 
 
-def run_cells(cells, program: tuple[str, ...], minutes: float | None = None) -> tuple[list, list]:
+def run_cells(cells, program: tuple[str, ...], minutes: float | None = None, curve_interval: int | None = None) -> tuple[list, list]:
     """Launch every pending cell (SUMMON first: SUMMON in physics reads its layout); returns (ran, failed).
 
     ``minutes``: each physics run trains at most this long in this call (``--minutes``; not part of the
-    cell's identity, so the next call resumes the stopped runs)."""
+    cell's identity, so the next call resumes the stopped runs). ``curve_interval``: layout runs evaluate their
+    curve point every this many iterations (appended to the run's ``--set``; give the same value on every call)."""
     from inferact.harness.devices import RunSpec, launch_runs
     from inferact.harness.suites import check_cell, mark_cell
 
@@ -52,8 +53,9 @@ def run_cells(cells, program: tuple[str, ...], minutes: float | None = None) -> 
         specs = []
         for c in phase:
             mark_cell(c)
+            curve = (f"curve_interval={curve_interval}",) if (curve_interval and c.method.kind == "layout") else ()
             budget = ("--minutes", f"{minutes:g}") if (minutes and c.method.physics) else ()
-            specs.append(RunSpec(c.name, c.command + budget, log_path=c.run_dir / "run.log"))
+            specs.append(RunSpec(c.name, c.command + curve + budget, log_path=c.run_dir / "run.log"))
 
         def done(outcome):
             status = "ok" if outcome.ok else f"FAILED (exit {outcome.returncode}; see {outcome.spec.log_path})"
@@ -160,6 +162,8 @@ def cmd_suite(args) -> int:
     motions = evaluation_motions(preset, args.motions, root, suite)
     if args.minutes is not None and not args.minutes > 0:
         raise InferactError(f"--minutes must be > 0, got {args.minutes}")
+    if args.curve_interval is not None and not args.curve_interval >= 1:
+        raise InferactError(f"--curve-interval must be >= 1 iteration, got {args.curve_interval}")
     cells = select_methods(expand_suite(suite, preset, root=root, program=program, motions=motions), args.methods)
     # Table 1 on clips keeps the procedural suite beside it: its ground truth gives the placement error
     proc_motions = procedural_suite(preset, root, suite) if suite == "table1" and source != PROCEDURAL and not args.no_procedural else []
@@ -172,7 +176,7 @@ def cmd_suite(args) -> int:
         print(f"  + {len(proc_cells)} runs on the procedural motions ({', '.join(m.name for m in proc_motions)}) for "
               f"table1_procedural (--no-procedural skips them)")
     write_procedural_files(motions + proc_motions)
-    _, failed = run_cells(cells + proc_cells, program, args.minutes)
+    _, failed = run_cells(cells + proc_cells, program, args.minutes, args.curve_interval)
     media_failed = [] if args.no_media else run_media_jobs(cells + proc_cells, program, *preset.media_size)
     outputs = []
     what = "procedural motions (NOT the paper's SAMP clips)" if source == PROCEDURAL else f"clips of {source}, whole"
@@ -255,6 +259,8 @@ def register(sub) -> None:
         t.add_argument("--methods", default=None, help="comma-separated subset of the suite's methods, e.g. full,plain_rl")
         t.add_argument("--minutes", type=float, default=None,
                        help="train each physics run at most this long in this call; rerun to continue (equal budgets)")
+        t.add_argument("--curve-interval", type=int, default=None,
+                       help="layout runs: a curve point every N iterations (default: num_iterations / 10; set it with --minutes)")
         t.add_argument("--no-procedural", action="store_true", help="table1 on clips: skip the procedural runs of table1_procedural")
         t.add_argument("--root", default="runs", help="where run folders go (default runs/)")
         t.add_argument("--results", default=None, help="output folder (default: results/ for paper, runs/<suite>/results/ for smoke)")

@@ -102,6 +102,9 @@ class LayoutConfig:
     curve_points: int = 10
     """Deterministic evaluations of the current most probable layout during training (the ablation curves'
     points), at every ``num_iterations // curve_points`` iterations; 0: none (only the final summary)."""
+    curve_interval: int = 0
+    """Iterations between curve points, overriding ``curve_points`` when > 0: a run stopped by a time budget
+    (``--minutes``) long before ``num_iterations`` still gets its points (e.g. 30 CPU minutes / 10)."""
     preset: str = "smoke"
     """smoke (2-core CPU, minutes) or paper (GPU scale)."""
     seed: int = 0
@@ -139,7 +142,8 @@ class LayoutConfig:
         require(0.0 <= self.frame_value.decay <= 1.0, f"frame_value.decay={self.frame_value.decay} must be in [0, 1]")
         require(self.prior.alpha >= 0, f"prior.alpha={self.prior.alpha} is a penalty weight and must be >= 0")
         require(self.prior.distance_threshold > 0, "prior.distance_threshold must be > 0")
-        require(self.curve_points >= 0, f"curve_points={self.curve_points} must be >= 0")
+        require(self.curve_points >= 0 and self.curve_interval >= 0,
+                f"curve_points={self.curve_points} and curve_interval={self.curve_interval} must be >= 0")
         require(self.generator.placement_margin >= 0 and self.generator.min_half_extent > 0,
                 "generator.placement_margin must be >= 0 and generator.min_half_extent > 0")
         self.ppo.validate()

@@ -459,6 +459,8 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
 
 def curve_interval(config: LayoutConfig) -> int:
     """Controller iterations between two ablation-curve points (0: no curve)."""
+    if config.curve_interval:
+        return config.curve_interval
     if not config.curve_points:
         return 0
     return max(1, config.ppo.num_iterations // config.curve_points)
