@@ -10,7 +10,9 @@ from pathlib import Path
 from inferact.errors import InferactError
 from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 
-VARIANT_NAMES = ("full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels")
+from ablations.variants import VARIANTS
+
+VARIANT_NAMES = tuple(VARIANTS)
 
 
 def build_config(args):
@@ -39,6 +41,7 @@ def cmd_train(args) -> int:
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
     warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
+    cfg = st.config  # with the controller's initial pose bias derived from the clips
     out = Path(args.out) if args.out else run_path("layout", cfg.variant, "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
     config_path = out / "config.json"
@@ -56,6 +59,12 @@ def cmd_train(args) -> int:
     write_meta(out, sys.argv, **physics_meta(cfg.env))
     print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "
           f"{cfg.ppo.num_iterations} iterations of {cfg.ppo.batch_size} steps" + (" (resuming)" if resume else ""))
+    from inferact.layout.outputs import initial_placement
+
+    for rec in initial_placement(st):
+        gt = f"; {', '.join(f'{d:.2f}' for d in rec['mean_to_gt_m'])} m from the ground truth" if "mean_to_gt_m" in rec else ""
+        print(f"{rec['motion']}: initial placement mean ({rec['mean_xy'][0]:.2f}, {rec['mean_xy'][1]:.2f}), "
+              f"std ({rec['std_xy'][0]:.2f}, {rec['std_xy'][1]:.2f}) m{gt}")
     summary = train_layout(st, out, resume=resume, progress=not args.quiet)
     finish_meta(out, status="ok" if summary["finished"] else "stopped")
     _print_records(summary["records"])
@@ -71,6 +80,11 @@ def _print_records(records: list[dict]) -> None:
         p = r["placement"] or [float("nan")] * 3
         print(f"{r['motion']}: {r['top_object']} p={r['top_object_prob']:.2f} h={r['support_height']:.2f} at "
               f"({p[0]:.2f}, {p[1]:.2f}, yaw {p[2]:.2f}){gt}  tracking {r['tracking_score']:.3f} success {r['success']:.2f}")
+        if len(r.get("layout", [])) > 1:  # several objects (L from the pose clusters): every slot and its error
+            for j, slot in enumerate(r["layout"]):
+                print(f"  slot {j}: {slot['object']} at ({slot['x']:.2f}, {slot['y']:.2f}, yaw {slot['yaw']:.2f})")
+            for g, err in zip(r.get("gt_layout", []), r.get("placement_errors_m", [])):
+                print(f"  ground-truth {g['category']}: nearest slot {err:.2f} m away")
 
 
 def evaluate_run(run_dir: Path, num_rollouts: int | None = None) -> dict:
