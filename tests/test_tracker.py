@@ -85,6 +85,20 @@ def test_bad_backend_settings_are_one_line_errors(tmp_path, capsys, override, me
     assert not (tmp_path / "r").exists()  # refused before anything was written or compiled
 
 
+def test_publish_merges_records_without_duplicates(run_dir, tmp_path, capsys):
+    out = tmp_path / "results"
+    for _ in range(2):  # publishing the same run again replaces its records
+        assert main(["track", "publish", str(run_dir), "--out", str(out)]) == 0
+    records = json.loads((out / "summary.json").read_text())["records"]
+    assert len(records) == 1
+    rec = records[0]
+    assert rec["motion"] == "sit_h0.45_s0" and rec["backend"] == "native" and rec["device"].startswith("cpu")
+    assert rec["env_steps"] == 32 and rec["command"].startswith("inferact track train")
+    assert (out / "native" / rec["run"] / "learning_curve.csv").is_file()
+    assert main(["track", "publish", str(tmp_path / "nothing"), "--out", str(out)]) == 2
+    assert "no config.json" in capsys.readouterr().err
+
+
 def test_eval_reports_per_clip_json(run_dir, capsys):
     assert main(["track", "eval", str(run_dir), "--json", "--rollouts", "2"]) == 0
     report = json.loads(capsys.readouterr().out)

@@ -124,7 +124,7 @@ def register(sub) -> None:
     p.add_argument("--layout", default=None, help="use this SUMMON run folder's layout.json (or a layout file) instead of running SUMMON")
     p.add_argument("--category", default=None, choices=CATEGORIES, help="object class for SUMMON (default: per contact cluster from the motion's poses)")
     p.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
-    p.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="PPO preset (smoke: CPU minutes; paper: GPU)")
+    p.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"), help="PPO preset (smoke: CPU minutes; cpu: real learning on a few cores; paper: GPU)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--minutes", type=float, default=None, help="training wall-time budget")
     p.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="tracker config overrides, e.g. ppo.num_envs=4 eval.num_rollouts=2")

@@ -266,7 +266,7 @@ def register(sub) -> None:
     for name, help_text in (("table1", "SUMMON / SUMMON in physics / INFERACT w/ POSA / INFERACT -> table1.md, .csv, .tex"),
                             ("ablation", "full / no_pose_prior / plain_rl / no_contact_gate -> ablation_curves.png, .csv")):
         t = s.add_parser(name, help=help_text)
-        t.add_argument("--preset", default="smoke", choices=("smoke", "paper"),
+        t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"),
                        help="smoke: one short procedural sit, 1 seed, tiny PPO (2-core CPU); paper: the SAMP sit / lie "
                             "clips of ../shared/data/motions x 3 seeds (plus the procedural suite for table1_procedural)")
         t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz; its sit / lie clips run whole), or "

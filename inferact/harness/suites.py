@@ -80,6 +80,9 @@ _SMOKE_PPO = ("ppo.num_envs=8", "ppo.unroll_length=4", "ppo.num_minibatches=2", 
 PRESETS = {
     "smoke": Preset("smoke", ("proc:sit:0.45",), (0,), tracker_set=_SMOKE_PPO + ("eval_interval=0",),
                     layout_set=_SMOKE_PPO),
+    # real learning on a few CPU cores (native backend, PPO 'cpu' preset): the SAMP clips, one seed, one slot
+    # (each clip has one interaction; every slot adds 12 x 8 contact pairs to the physics)
+    "cpu": Preset("cpu", ("proc:sit:0.45", "proc:lie:0.2"), (0,), media_size=(480, 368), num_slots=1, real_motions=True),
     "paper": Preset("paper", ("proc:sit:0.25", "proc:sit:0.45", "proc:sit:0.75", "proc:lie:0.2", "proc:sit_lie:0.45"),
                     (0, 1, 2), media_size=(480, 368), num_slots=3, real_motions=True),
 }

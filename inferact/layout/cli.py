@@ -140,7 +140,7 @@ def register(sub) -> None:
     t.add_argument("--objects", default="builtin", help="'builtin' (32 objects) or a folder of object JSONs / meshes")
     t.add_argument("--variant", default="full", choices=VARIANT_NAMES, help="ablation variant (ablations/variants.py)")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
-    t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
+    t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"), help="smoke: 2-core CPU in minutes; cpu: real learning on a few cores (native backend); paper: GPU scale")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", help="run folder (default runs/layout/<variant>/<motions>/s<seed>)")
     t.add_argument("--minutes", type=float, help="stop after this many minutes of training in this call (checkpoints; rerun to continue)")

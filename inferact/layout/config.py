@@ -156,6 +156,7 @@ PRESET_LOOP = {
               "ppo": {"num_envs": 8, "unroll_length": 4, "num_minibatches": 2, "update_epochs": 1,
                       "num_timesteps": 8 * 4 * 6, "log_interval": 1, "checkpoint_interval": 3},
               "frame_value": {"steps": 20}},
+    "cpu": {},  # the paper's loop sizes over the PPO 'cpu' preset (native backend, a few cores)
     "paper": {},
 }
 
