@@ -90,7 +90,7 @@ def write_comparisons(cells, root: Path, suite: str, width: int, height: int, co
     """``<root>/<suite>/compare/<motion>/comparison.mp4``: reference | SUMMON in physics | INFERACT (seed 0 runs)."""
     from inferact.eval.trajectory import Trajectory
     from inferact.scene.catalogue import builtin_objects
-    from inferact.viz.preview import layout_from_ground_truth
+    from inferact.scene.ground_truth import layout_from_ground_truth
     from inferact.viz.run_media import write_comparison_video
 
     objects = {o.name: o for o in builtin_objects()}

@@ -92,7 +92,7 @@ def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layo
     """The layout a clip implies: ground truth for procedural clips, else the seat/bed under its contact frames."""
     from inferact.motion.contact import estimate_contacts
     from inferact.scene.implied import implied_layout
-    from inferact.viz.preview import layout_from_ground_truth
+    from inferact.scene.ground_truth import layout_from_ground_truth
 
     if motion.layout:
         layout, _ = layout_from_ground_truth(motion, objects)

@@ -17,8 +17,9 @@ from tqdm import tqdm
 
 from inferact.errors import InferactError
 from inferact.harness.run_dir import finish_meta, run_path, write_config, write_meta
-from inferact.motion.motion import GroundTruthObject, Motion
-from inferact.scene.types import CATEGORIES, Box, Layout, ObjectSpec, Placement, Slot
+from inferact.motion.motion import Motion
+from inferact.scene.ground_truth import ground_truth_box, layout_from_ground_truth  # noqa: F401 - re-exported
+from inferact.scene.types import Layout, ObjectSpec
 from inferact.viz.recording import write_preview_recording
 from inferact.viz.render import CameraConfig, check_render_size, render_motion_frames, resolve_objects
 from inferact.viz.video import write_h264
@@ -65,50 +66,6 @@ def demo_motion() -> Motion:
     from inferact.motion.procedural import synthesize  # written in parallel; imported only when the demo runs
 
     return synthesize(DEMO_KIND, DEMO_HEIGHT, seed=DEMO_SEED)
-
-
-def _catalogue() -> tuple[ObjectSpec, ...]:
-    try:
-        from inferact.scene.catalogue import builtin_objects
-    except ImportError:  # the catalogue is optional here: ground-truth boxes stand in
-        return ()
-    return tuple(builtin_objects())
-
-
-def ground_truth_box(gt: GroundTruthObject, name: str) -> ObjectSpec:
-    """A single box of the ground-truth size whose top is the support surface."""
-    w, d, _ = gt.size
-    h = gt.support_height
-    category = gt.category if gt.category in CATEGORIES else "other"
-    return ObjectSpec(name=name, category=category, boxes=(Box((0.0, 0.0, h / 2), (w / 2, d / 2, h / 2)),),
-                      support_height=h, source="ground_truth")
-
-
-def layout_from_ground_truth(
-    motion: Motion,
-    objects: Iterable[ObjectSpec] | None = None,
-    max_support_error: float = 0.05,
-) -> tuple[Layout, dict[str, ObjectSpec]]:
-    """Turn a motion's ground-truth supports into a layout.
-
-    Each support becomes the object of its category (``objects``, default the
-    built-in catalogue) whose support height is closest, placed at the ground
-    truth's position and yaw; when no object of that category is within
-    ``max_support_error`` of the height, a box of the ground-truth size is used
-    so the preview never shows the body floating above or sunk into a seat.
-    Returns the layout and the specs of every object it names.
-    """
-    candidates = tuple(_catalogue() if objects is None else objects)
-    slots, table = [], {}
-    for i, gt in enumerate(motion.layout):
-        category = "other" if gt.category == "box" else gt.category  # the catalogue files crates under "other"
-        same = [o for o in candidates if o.category == category]
-        best = min(same, key=lambda o: abs(o.support_height - gt.support_height), default=None)
-        if best is None or abs(best.support_height - gt.support_height) > max_support_error:
-            best = ground_truth_box(gt, f"gt_{gt.category}_{i}")
-        table[best.name] = best
-        slots.append(Slot(best.name, Placement(float(gt.x), float(gt.y), float(gt.yaw))))
-    return Layout(tuple(slots)), table
 
 
 def video_frame_indices(num_frames: int, motion_fps: float, video_fps: float) -> tuple[np.ndarray, float]:
