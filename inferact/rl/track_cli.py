@@ -85,6 +85,27 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_record(args) -> int:
+    from inferact.harness.track_records import append_records, run_records
+
+    eval_result = None
+    if args.eval:
+        path = Path(args.eval)
+        if not path.is_file():
+            raise InferactError(f"--eval {path} does not exist; write it with inferact track eval RUN --json > FILE")
+        try:
+            eval_result = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            raise InferactError(f"--eval {path} is not JSON; write it with inferact track eval RUN --json > FILE") from None
+    records = run_records(Path(args.run_dir), eval_result)
+    total = append_records(Path(args.results), records)
+    for r in records:
+        print(f"{r['motion']}: success {r['success']:.2f}  tracking {r['tracking_score']:.3f}  "
+              f"({r['train_minutes']:.1f} min, {r['device']})")
+    print(f"{len(records)} record(s) added to {args.results} ({total} in all)")
+    return 0
+
+
 def register(sub) -> None:
     p = sub.add_parser("track", help="train / evaluate the motion-imitation controller")
     s = p.add_subparsers(dest="track_command", metavar="SUBCOMMAND", required=True)
@@ -107,3 +128,8 @@ def register(sub) -> None:
     e.add_argument("--rollouts", type=int, default=16, help="perturbed rollouts per clip")
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=cmd_eval)
+    r = s.add_parser("record", help="append a run's results (per clip) to a results file")
+    r.add_argument("run_dir")
+    r.add_argument("--eval", help="JSON from inferact track eval RUN --json (default: the run's own final evaluation)")
+    r.add_argument("--results", default="results/tracker/summary.json", help="results file ({\"records\": [...]})")
+    r.set_defaults(func=cmd_record)
