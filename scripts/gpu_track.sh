@@ -49,7 +49,7 @@ save_run() { tar czf "$OUT/track_run.tgz" -C "$(dirname "$RUN")" "$(basename "$R
 train_to() {  # $1: total training minutes to reach, or "end" (as far as the deadline allows)
   local target=$1 budget want call_s minutes
   shift
-  budget=$(( $(left) - EVAL_RESERVE_S ))
+  budget=$(( $(left) - RESERVE_S ))
   if [ "$target" = end ]; then want=$budget; else want=$(python3 -c "print(int(($target - $(trained_min)) * 60 + 60))"); fi
   call_s=$(( want < budget ? want : budget ))
   if [ "$call_s" -lt 90 ]; then say "no time to train to $target min (${call_s}s)"; return 1; fi
@@ -80,6 +80,7 @@ MOTIONS=("$@")
 set -- ${MARKS:-end}
 while [ $# -gt 0 ]; do
   mark=$1; shift
+  RESERVE_S=$EVAL_RESERVE_S; [ "${1:-}" = noeval ] && RESERVE_S=30  # tarballs only
   train_to "$mark" "${MOTIONS[@]}" || break
   if [ "${1:-}" = noeval ]; then break; fi
   evaluate

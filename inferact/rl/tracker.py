@@ -91,6 +91,7 @@ def load_motion_spec(spec: str, fps: float, crop: str) -> Motion:
 def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layout:
     """The layout a clip implies: ground truth for procedural clips, else the seat/bed under its contact frames."""
     from inferact.motion.contact import estimate_contacts
+    from inferact.motion.crop import POSE_LIE, POSE_SIT
     from inferact.scene.implied import implied_layout
     from inferact.scene.ground_truth import layout_from_ground_truth
 
@@ -98,8 +99,8 @@ def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layo
         layout, _ = layout_from_ground_truth(motion, objects)
         return layout
     estimate = estimate_contacts(motion)
-    for kind in ("sit", "lie"):
-        frames = estimate.frames & (np.asarray(estimate.pose) == kind)
+    for kind, label in (("sit", POSE_SIT), ("lie", POSE_LIE)):
+        frames = estimate.frames & (np.asarray(estimate.pose) == label)  # pose holds int labels, not names
         if frames.sum() >= 10:
             layout, _ = implied_layout(motion, frames, kind, objects)
             return layout
