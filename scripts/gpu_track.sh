@@ -72,7 +72,7 @@ evaluate() {
   at=$(python3 -c "print(f'{$(trained_min):.1f}')")
   say "evaluate $RUN at $at min"
   timeout $(( $(left) > 30 ? $(left) - 15 : 15 )) python3 -m inferact track eval "$RUN" --rollouts "${EVAL_ROLLOUTS:-16}" --json \
-    > "$OUT/eval_${at}min.json" 2> >(nowarp | tee -a "$LOG")
+    2>> "$LOG" | sed -n '/^{/,$p' > "$OUT/eval_${at}min.json"  # mujoco prints its warp notice on stdout
   python3 -c "import json; d = json.load(open('$OUT/eval_${at}min.json')); print('eval at $at min: tracking', d['tracking_score'], 'success', d['success_rate'])" 2>&1 | tee -a "$LOG"
 }
 
