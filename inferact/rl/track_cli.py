@@ -19,6 +19,16 @@ def _identity(config_dict: dict) -> dict:
     return d
 
 
+def physics_meta(env_config) -> dict:
+    """What meta.json records about the physics: the backend and, on native, its threads."""
+    from inferact.sim.config import available_threads
+
+    meta = {"backend": env_config.backend}
+    if env_config.backend == "native":
+        meta["threads"] = env_config.threads or available_threads()
+    return meta
+
+
 def build_config(args) -> "TrackConfig":
     from inferact.harness.overrides import apply_overrides
     from inferact.rl.tracker import TrackConfig, resolve_config
@@ -26,6 +36,7 @@ def build_config(args) -> "TrackConfig":
     cfg = TrackConfig(motions=tuple(args.motion), layout=args.layout, crop=args.crop, preset=args.preset, seed=args.seed)
     cfg = resolve_config(cfg)
     cfg = apply_overrides(cfg, args.set or [])
+    cfg = dataclasses.replace(cfg, env=cfg.env.resolved())  # 'auto' made concrete: the run records what ran
     if args.minutes is not None:
         if not args.minutes > 0:
             raise InferactError(f"--minutes must be > 0, got {args.minutes}")
@@ -40,7 +51,7 @@ def cmd_train(args) -> int:
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
     cfg = st.config  # with the derived initial pose bias
     out = Path(args.out) if args.out else run_path("track", "tracker", "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
@@ -57,7 +68,7 @@ def cmd_train(args) -> int:
         resume = True  # same config, not finished: continue from the latest checkpoint
     out.mkdir(parents=True, exist_ok=True)
     config_path.write_text(json.dumps(config_dict, indent=2))
-    write_meta(out, sys.argv)
+    write_meta(out, sys.argv, **physics_meta(cfg.env))
     for name, layout in zip(st.names, st.layouts):
         slots = ", ".join(f"{s.object} at ({s.placement.x:.2f}, {s.placement.y:.2f}, yaw {s.placement.yaw:.2f})" for s in layout.slots) or "no object"
         print(f"{name}: {st.motions[st.names.index(name)].num_frames} frames; {slots}")
@@ -75,34 +86,13 @@ def cmd_eval(args) -> int:
 
     if not args.rollouts >= 1:
         raise InferactError(f"--rollouts must be >= 1, got {args.rollouts}")
-    result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts))
+    result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts), backend=args.backend)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         for c in report.clips:
             print(f"{c.motion:32s} tracking {c.tracking_score:.3f}  success {c.success_rate:.2f}  ({len(c.scores)} rollouts)")
         print(f"{'mean':32s} tracking {report.tracking_score:.3f}  success {report.success_rate:.2f}")
-    return 0
-
-
-def cmd_record(args) -> int:
-    from inferact.harness.track_records import append_records, run_records
-
-    eval_result = None
-    if args.eval:
-        path = Path(args.eval)
-        if not path.is_file():
-            raise InferactError(f"--eval {path} does not exist; write it with inferact track eval RUN --json > FILE")
-        try:
-            eval_result = json.loads(path.read_text())
-        except json.JSONDecodeError:
-            raise InferactError(f"--eval {path} is not JSON; write it with inferact track eval RUN --json > FILE") from None
-    records = run_records(Path(args.run_dir), eval_result)
-    total = append_records(Path(args.results), records)
-    for r in records:
-        print(f"{r['motion']}: success {r['success']:.2f}  tracking {r['tracking_score']:.3f}  "
-              f"({r['train_minutes']:.1f} min, {r['device']})")
-    print(f"{len(records)} record(s) added to {args.results} ({total} in all)")
     return 0
 
 
@@ -115,7 +105,8 @@ def register(sub) -> None:
                    help="motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45")
     t.add_argument("--layout", default="auto", help="'auto' (the object each motion implies), 'none', or a layout JSON for every clip")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
-    t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
+    t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"),
+                   help="smoke: a 2-core CPU in minutes; cpu: real learning on a few cores (native backend); paper: GPU scale")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", help="run folder (default runs/track/tracker/<motions>/s<seed>)")
     t.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
@@ -126,10 +117,10 @@ def register(sub) -> None:
     e = s.add_parser("eval", help="evaluate a run's latest checkpoint (tracking score, success)")
     e.add_argument("run_dir")
     e.add_argument("--rollouts", type=int, default=16, help="perturbed rollouts per clip")
-    e.add_argument("--json", action="store_true")
+    e.add_argument("--json", action="store_true", help="print the full result as JSON")
+    e.add_argument("--backend", choices=("auto", "native", "mjx"),
+                   help="physics backend to evaluate on (default: the run's); a policy trained on one runs on the other")
     e.set_defaults(func=cmd_eval)
-    r = s.add_parser("record", help="append a run's results (per clip) to a results file")
-    r.add_argument("run_dir")
-    r.add_argument("--eval", help="JSON from inferact track eval RUN --json (default: the run's own final evaluation)")
-    r.add_argument("--results", default="results/tracker/summary.json", help="results file ({\"records\": [...]})")
-    r.set_defaults(func=cmd_record)
+    from inferact.rl.track_publish import register_publish
+
+    register_publish(s)
