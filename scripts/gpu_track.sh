@@ -40,8 +40,9 @@ fi
 
 if [ -n "${BENCH_ENVS:-}" ]; then
   say "bench at $BENCH_ENVS envs"
-  timeout "${BENCH_MAX_S:-330}" python3 -m inferact bench --envs "$BENCH_ENVS" --steps "${BENCH_STEPS:-50}" \
-    --ppo-iterations "${BENCH_PPO_ITERS:-3}" --out "$OUT/bench.json" 2>&1 | nowarp | tee -a "$LOG"
+  # 2 solver / 4 line-search iterations: what the tracker trains with below
+  timeout "${BENCH_MAX_S:-330}" python3 -m inferact bench --backend mjx --envs "$BENCH_ENVS" --steps "${BENCH_STEPS:-50}" \
+    --ppo-iterations "${BENCH_PPO_ITERS:-3}" --iterations 2 --ls-iterations 4 --out "$OUT/bench.json" 2>&1 | nowarp | tee -a "$LOG"
 fi
 
 save_run() { tar czf "$OUT/track_run.tgz" -C "$(dirname "$RUN")" "$(basename "$RUN")" && say "run folder saved: $(du -h "$OUT/track_run.tgz" | cut -f1)"; }
@@ -60,7 +61,7 @@ train_to() {  # $1: total training minutes to reach, or "end" (as far as the dea
   ( while sleep 30; do cp "$RUN/metrics.jsonl" "$OUT/" 2>/dev/null; done ) &
   local copier=$!
   timeout "$call_s" python3 -m inferact track train --motion "$@" --layout auto --preset paper --seed 0 --out "$RUN" \
-    --minutes "$minutes" --quiet --set env.solver_iterations=2 env.ls_iterations=4 eval_interval=40 \
+    --minutes "$minutes" --quiet --set env.backend=mjx env.solver_iterations=2 env.ls_iterations=4 eval_interval=40 \
     ppo.checkpoint_env_state=false ppo.keep_checkpoints=1 ${TRACK_SET:-} 2>&1 | nowarp | tee -a "$LOG"
   kill "$copier" 2>/dev/null
   cp "$RUN/metrics.jsonl" "$OUT/" 2>/dev/null
