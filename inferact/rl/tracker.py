@@ -103,11 +103,13 @@ def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layo
         layout, _ = layout_from_ground_truth(motion, objects)
         return layout
     estimate = estimate_contacts(motion)
-    for kind, label in (("sit", POSE_SIT), ("lie", POSE_LIE)):
-        frames = estimate.frames & (np.asarray(estimate.pose) == label)  # pose holds int labels, not names
-        if frames.sum() >= 10:
-            layout, _ = implied_layout(motion, frames, kind, objects)
-            return layout
+    # pose holds int labels, not names; a lying clip sits on the edge first, so the pose with
+    # more supported frames names the object
+    by_kind = {kind: estimate.frames & (np.asarray(estimate.pose) == label) for kind, label in (("sit", POSE_SIT), ("lie", POSE_LIE))}
+    kind = max(by_kind, key=lambda k: int(by_kind[k].sum()))
+    if by_kind[kind].sum() >= 10:
+        layout, _ = implied_layout(motion, by_kind[kind], kind, objects)
+        return layout
     return Layout(())
 
 
