@@ -95,18 +95,21 @@ def load_motion_spec(spec: str, fps: float, crop: str) -> Motion:
 def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layout:
     """The layout a clip implies: ground truth for procedural clips, else the seat/bed under its contact frames."""
     from inferact.motion.contact import estimate_contacts
+    from inferact.motion.crop import POSE_LIE, POSE_SIT
     from inferact.scene.implied import implied_layout
-    from inferact.viz.preview import layout_from_ground_truth
+    from inferact.scene.ground_truth import layout_from_ground_truth
 
     if motion.layout:
         layout, _ = layout_from_ground_truth(motion, objects)
         return layout
     estimate = estimate_contacts(motion)
-    for kind in ("sit", "lie"):
-        frames = estimate.frames & (np.asarray(estimate.pose) == kind)
-        if frames.sum() >= 10:
-            layout, _ = implied_layout(motion, frames, kind, objects)
-            return layout
+    # pose holds int labels, not names; a lying clip sits on the edge first, so the pose with
+    # more supported frames names the object
+    by_kind = {kind: estimate.frames & (np.asarray(estimate.pose) == label) for kind, label in (("sit", POSE_SIT), ("lie", POSE_LIE))}
+    kind = max(by_kind, key=lambda k: int(by_kind[k].sum()))
+    if by_kind[kind].sum() >= 10:
+        layout, _ = implied_layout(motion, by_kind[kind], kind, objects)
+        return layout
     return Layout(())
 
 
