@@ -25,6 +25,8 @@ COMMAND_MODULES = (
     "inferact.harness.bench",
     "baselines.summon.cli",
     "inferact.harness.suite_cli",
+    "inferact.harness.runs_cli",
+    "inferact.export.cli",
 )
 
 

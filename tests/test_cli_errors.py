@@ -76,6 +76,10 @@ def _track_config() -> dict:
 
 # (argv, a fragment the error line must contain); paths are relative to the corpus folder
 CASES = [
+    # bench: arguments and the output checked before anything compiles
+    (["bench", "--envs", "abc"], "--envs"),
+    (["bench", "--steps", "0"], "--steps"),
+    (["bench", "--out", "results"], "--out"),
     # motion
     (["motion", "info", "missing.npz"], "does not exist"),
     (["motion", "info", "good.npz", "--fps", "1e9"], "outside the supported range"),

@@ -267,5 +267,4 @@ def test_every_subcommand_and_option_has_help():
                 missing.append(f"{' '.join(path)} {'/'.join(action.option_strings) or action.dest}: no help")
 
     walk(build_parser(), ["inferact"])
-    # bench is the lead's (inferact/harness/bench.py): its help lands with the lead's rewrite
-    assert [m for m in missing if not m.startswith("inferact bench")] == []
+    assert missing == []

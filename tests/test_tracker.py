@@ -37,6 +37,20 @@ def test_train_writes_every_output(run_dir):
     assert any((run_dir / "checkpoints").iterdir())
 
 
+def test_train_writes_a_tensorboard_event_file_with_the_curve_scalars(run_dir):
+    from inferact.harness.tensorboard_log import read_events
+
+    events = read_events(run_dir / "tensorboard" / "events.out.tfevents.inferact")
+    last = (run_dir / "learning_curve.csv").read_text().splitlines()[-1].split(",")
+    steps, motion, score, success = int(last[0]), last[2], float(last[3]), float(last[4])
+    assert events[f"eval/tracking_score/{motion}"][-1] == (steps, pytest.approx(score, abs=1e-4))
+    assert events[f"eval/success_rate/{motion}"][-1] == (steps, pytest.approx(success, abs=1e-4))
+    for tag in ("eval/tracking_score", "eval/success_rate", "train/loss/policy", "train/loss/value", "train/samples_per_s"):
+        assert tag in events, tag
+    assert any(tag.startswith("train/env/") or tag.startswith("train/rollout/") for tag in events)
+    assert sorted(p.name for p in (run_dir / "tensorboard").iterdir()) == ["events.out.tfevents.inferact"]
+
+
 def test_rerun_same_command_is_skipped_and_changed_config_refused(run_dir, capsys):
     base = ["track", "train", "--motion", "proc:sit:0.45", "--out", str(run_dir), "--quiet", "--set"]
     assert main(base + TINY) == 0
@@ -44,6 +58,45 @@ def test_rerun_same_command_is_skipped_and_changed_config_refused(run_dir, capsy
     assert main(base + [*TINY[:-1], "eval_interval=5"]) == 2
     err = capsys.readouterr().err
     assert "different config" in err and err.count("\n") == 1
+
+
+def test_run_records_the_physics_backend(run_dir):
+    config = json.loads((run_dir / "config.json").read_text())
+    meta = json.loads((run_dir / "meta.json").read_text())
+    assert config["env"]["backend"] == "native"  # 'auto' on a CPU, made concrete before it is recorded
+    assert meta["backend"] == "native" and meta["threads"] >= 1
+
+
+@pytest.mark.slow
+def test_policy_trained_on_native_evaluates_on_mjx(run_dir, capsys):
+    """Policy portability: the same checkpoint through the other physics backend (MJX on XLA:CPU)."""
+    assert main(["track", "eval", str(run_dir), "--json", "--rollouts", "1", "--backend", "mjx"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["trained_backend"] == "native" and report["backend"] == "mjx"
+    assert 0.0 <= report["clips"][0]["tracking_score"] <= 1.0
+
+
+@pytest.mark.parametrize("override, message", [("env.backend=bogus", "env.backend must be one of"),
+                                               ("env.threads=0", "env.threads must be a positive integer")])
+def test_bad_backend_settings_are_one_line_errors(tmp_path, capsys, override, message):
+    rc = main(["track", "train", "--motion", "proc:sit:0.45", "--out", str(tmp_path / "r"), "--set", *TINY, override])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and err.count("\n") == 1, err
+    assert not (tmp_path / "r").exists()  # refused before anything was written or compiled
+
+
+def test_publish_merges_records_without_duplicates(run_dir, tmp_path, capsys):
+    out = tmp_path / "results"
+    for _ in range(2):  # publishing the same run again replaces its records
+        assert main(["track", "publish", str(run_dir), "--out", str(out)]) == 0
+    records = json.loads((out / "summary.json").read_text())["records"]
+    assert len(records) == 1
+    rec = records[0]
+    assert rec["motion"] == "sit_h0.45_s0" and rec["backend"] == "native" and rec["device"].startswith("cpu")
+    assert rec["env_steps"] == 32 and rec["command"].startswith("inferact track train")
+    assert (out / "native" / rec["run"] / "learning_curve.csv").is_file()
+    assert main(["track", "publish", str(tmp_path / "nothing"), "--out", str(out)]) == 2
+    assert "no config.json" in capsys.readouterr().err
 
 
 def test_eval_reports_per_clip_json(run_dir, capsys):
@@ -82,9 +135,10 @@ def test_motion_that_does_not_fit_is_one_line_error(tmp_path, capsys):
 def test_cpu_stall_warning_only_for_many_envs_on_cpu(capsys):
     from inferact.rl.cpu_stall import CPU_SAFE_ENVS, warn_if_cpu_stall_risk
 
-    assert warn_if_cpu_stall_risk(CPU_SAFE_ENVS, "cpu") is None
-    assert warn_if_cpu_stall_risk(4096, "gpu") is None
-    msg = warn_if_cpu_stall_risk(32, "cpu")
+    assert warn_if_cpu_stall_risk(CPU_SAFE_ENVS, "mjx", "cpu") is None
+    assert warn_if_cpu_stall_risk(4096, "mjx", "gpu") is None
+    assert warn_if_cpu_stall_risk(4096, "native", "cpu") is None  # native physics runs outside XLA
+    msg = warn_if_cpu_stall_risk(32, "mjx", "cpu")
     assert msg and "ppo.num_envs=8" in msg and "\n" not in msg
     assert msg in capsys.readouterr().err
 
@@ -124,3 +178,24 @@ def test_interrupted_training_resumes_to_the_same_metrics(run_dir, tmp_path):
 def test_resume_flag_on_a_fresh_folder_is_an_error(tmp_path, capsys):
     assert main(["track", "train", "--motion", "proc:sit:0.45", "--out", str(tmp_path / "new"), "--resume", "--set", *TINY]) == 2
     assert "drop --resume" in capsys.readouterr().err and not (tmp_path / "new").exists()
+
+
+def test_export_writes_the_controllers_rollout(run_dir, tmp_path):
+    import numpy as np
+
+    from inferact.character.kinematics import forward_kinematics
+    from inferact.export.axes import ZUP_TO_YUP
+    from inferact.export.bvh import read_bvh
+    from inferact.motion.procedural import synthesize
+
+    out = tmp_path / "export"
+    assert main(["export", str(run_dir), "--out", str(out)]) == 0
+    name = "sit_h0.45_s0"
+    assert sorted(p.name for p in out.iterdir()) == [f"{name}.bvh", f"{name}.glb", f"{name}.npz"]
+    with np.load(out / f"{name}.npz") as d:
+        sim = d["qpos"]
+    ref = synthesize("sit", 0.45).qpos
+    assert len(sim) >= 2 and not np.allclose(sim, ref[: len(sim)], atol=1e-4)  # simulated, not the reference
+    bvh = read_bvh(out / f"{name}.bvh")
+    want, _ = forward_kinematics(sim)
+    assert np.max(np.abs(bvh.positions @ ZUP_TO_YUP - want)) < 1e-3

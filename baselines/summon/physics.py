@@ -28,9 +28,9 @@ def resolve_layout_path(layout: str) -> Path:
 
 
 def layout_non_collision(motion, layout_path: Path, objects) -> tuple[float | None, list[dict]]:
-    """Non-collision score of ``motion`` against the layout file, and its slots as dicts."""
-    from baselines.summon.body_geometry import motion_body_points
-    from baselines.summon.noncollision import non_collision_score
+    """Non-collision score of ``motion`` against the layout file (on the SMPL-dense inflated body, as the
+    kinematic row scores it), and its slots as dicts."""
+    from baselines.summon.dense_body import dense_non_collision_per_frame
     from inferact.scene.layout_io import load_layout
 
     layout = load_layout(layout_path, objects=objects)
@@ -39,8 +39,7 @@ def layout_non_collision(motion, layout_path: Path, objects) -> tuple[float | No
     slots = [{"object": s.object, "x": s.placement.x, "y": s.placement.y, "yaw": s.placement.yaw} for s in layout.slots if s.object]
     if not placed:
         return None, slots
-    body = motion_body_points(motion.qpos)
-    return non_collision_score(body.points, body.on_surface, placed), slots
+    return float(dense_non_collision_per_frame(motion.qpos, placed).mean()), slots
 
 
 def run_summon_stage(motion, objects, category: str | None, out: Path) -> Path:
@@ -95,7 +94,7 @@ def run_physics_command(args) -> int:
     from inferact.harness.resume import FINISHED, RESUME, RUN_OUTPUTS, clear_run, training_mode
     from inferact.harness.run_dir import run_segment
     from inferact.motion.spec import check_motion_spec
-    from inferact.rl.track_cli import _identity, build_config
+    from inferact.rl.track_cli import _identity, build_config, physics_meta
     from inferact.rl.tracker import config_to_dict, load_motion_spec, setup, train_tracker
     from inferact.scene.catalogue import builtin_objects
 
@@ -113,12 +112,12 @@ def run_physics_command(args) -> int:
         return 0
     objects = builtin_objects()  # the simulator's object slots know the built-in catalogue only
     motion = load_motion_spec(args.motion, 30.0, args.crop)
-    with run_segment(out, sys.argv) as meta:
+    with run_segment(out, sys.argv, **physics_meta(cfg.env)) as meta:
         if not args.layout:
-            category = args.category if args.category else (motion.layout[0].category if motion.layout else None)
-            layout_path = run_summon_stage(motion, objects, category, out / "summon")
+            # classes per contact cluster from the motion (never the procedural ground truth's category)
+            layout_path = run_summon_stage(motion, objects, args.category, out / "summon")
         st = setup(cfg)
-        warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+        warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
         non_collision, slots = layout_non_collision(st.motions[0], layout_path, objects)
         print(f"{st.names[0]}: SUMMON layout {layout_path}: " + (", ".join(f"{s['object']} at ({s['x']:.2f}, {s['y']:.2f}, yaw {s['yaw']:.2f})" for s in slots) or "empty"))
         atomic_write_json(tracker_dir / "config.json", config_dict)
@@ -143,9 +142,9 @@ def register(sub) -> None:
                                    "in OUT/summary.json. Rerunning the same command resumes an unfinished run.")
     p.add_argument("--motion", required=True, help="motion file (.npy / .npz) or proc:KIND:HEIGHT[:SEED]")
     p.add_argument("--layout", default=None, help="use this SUMMON run folder's layout.json (or a layout file) instead of running SUMMON")
-    p.add_argument("--category", default=None, choices=CATEGORIES, help="object class for SUMMON (default: the procedural ground truth's, else every object)")
+    p.add_argument("--category", default=None, choices=CATEGORIES, help="object class for SUMMON (default: per contact cluster from the motion's poses)")
     p.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
-    p.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="PPO preset (smoke: CPU minutes; paper: GPU)")
+    p.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"), help="PPO preset (smoke: CPU minutes; cpu: real learning on a few cores; paper: GPU)")
     p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     p.add_argument("--minutes", type=float, default=None,
                    help="training wall-time budget of this call (rerun to continue); the first compile comes on top")

@@ -119,7 +119,7 @@ def read_meta(run_dir: str | Path) -> dict[str, Any]:
     return meta if isinstance(meta, dict) else {}
 
 
-def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> dict[str, Any]:
+def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None, **extra: Any) -> dict[str, Any]:
     """Record the start of an invocation in ``meta.json`` and return the meta.
 
     The first invocation writes the top-level provenance (``argv``, ``git``, versions,
@@ -127,7 +127,8 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
     (first run and each resume) appends to ``segments`` one ``{start, end, command, commit,
     dirty, status}``. The top-level ``status`` and ``end_time`` follow the latest segment.
     ``device`` defaults to JAX's first device (importing JAX); runs that never use JAX
-    (kinematic previews) say so instead of paying for the import.
+    (kinematic previews) say so instead of paying for the import. ``extra`` fields (e.g. the
+    physics backend) are recorded top-level as given.
     """
     run_dir = Path(run_dir)
     command = list(sys.argv if argv is None else argv)
@@ -159,6 +160,7 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
         if old.get("status") == "running":
             old["status"] = "interrupted"
     segments.append(segment)
+    meta.update(extra)
     meta["status"], meta["end_time"] = "running", None
     _write_json(run_dir / "meta.json", meta)
     return meta
@@ -183,12 +185,12 @@ def end_segment(run_dir: str | Path, status: str, **extra: Any) -> dict[str, Any
 
 
 @contextlib.contextmanager
-def run_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> Iterator[dict]:
+def run_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None, **fields: Any) -> Iterator[dict]:
     """One invocation's segment of ``meta.json``: normal exit -> finished, KeyboardInterrupt -> interrupted, error -> failed.
 
     Yields a dict; whatever the block puts in it (wall time, outputs) is added to ``meta.json`` at the end.
     """
-    begin_segment(run_dir, argv, device)
+    begin_segment(run_dir, argv, device, **fields)
     extra: dict[str, Any] = {}
     try:
         yield extra
@@ -201,9 +203,9 @@ def run_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: 
     end_segment(run_dir, "finished", **extra)
 
 
-def write_meta(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None) -> dict[str, Any]:
+def write_meta(run_dir: str | Path, argv: Sequence[str] | None = None, device: str | None = None, **extra: Any) -> dict[str, Any]:
     """Start a segment (kept for callers written before :func:`run_segment`; prefer the context manager)."""
-    return begin_segment(run_dir, argv, device)
+    return begin_segment(run_dir, argv, device, **extra)
 
 
 def finish_meta(run_dir: str | Path, status: str = "finished", **extra: Any) -> dict[str, Any]:

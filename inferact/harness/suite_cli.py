@@ -33,8 +33,12 @@ def _media_fresh(run_dir: Path) -> bool:
     return json.loads(stamp.read_text()).get("summary_mtime") == summary.stat().st_mtime
 
 
-def run_cells(cells, program: tuple[str, ...]) -> tuple[list, list]:
-    """Launch every pending cell (SUMMON first: SUMMON in physics reads its layout); returns (ran, failed)."""
+def run_cells(cells, program: tuple[str, ...], minutes: float | None = None, curve_interval: int | None = None) -> tuple[list, list]:
+    """Launch every pending cell (SUMMON first: SUMMON in physics reads its layout); returns (ran, failed).
+
+    ``minutes``: each physics run trains at most this long in this call (``--minutes``; not part of the
+    cell's identity, so the next call resumes the stopped runs). ``curve_interval``: layout runs evaluate their
+    curve point every this many iterations (appended to the run's ``--set``; give the same value on every call)."""
     from inferact.harness.devices import RunSpec, launch_runs
     from inferact.harness.suites import check_cell, mark_cell
 
@@ -50,7 +54,9 @@ def run_cells(cells, program: tuple[str, ...]) -> tuple[list, list]:
         specs = []
         for c in phase:
             mark_cell(c)
-            specs.append(RunSpec(c.name, c.command, log_path=c.run_dir / "run.log"))
+            curve = (f"curve_interval={curve_interval}",) if (curve_interval and c.method.kind == "layout") else ()
+            budget = ("--minutes", f"{minutes:g}") if (minutes and c.method.physics) else ()
+            specs.append(RunSpec(c.name, c.command + curve + budget, log_path=c.run_dir / "run.log"))
 
         def done(outcome):
             status = "ok" if outcome.ok else f"FAILED (exit {outcome.returncode}; see {outcome.spec.log_path})"
@@ -84,14 +90,14 @@ def _reference_motion(motion):
 
         parts = motion.spec.split(":")
         return synthesize(parts[1], float(parts[2]), seed=int(parts[3]) if len(parts) == 4 else 0, fps=30.0)
-    return load_motion(motion.spec, fps=30.0, crop="auto")
+    return load_motion(motion.spec, fps=30.0, crop="auto" if motion.crop == "auto" else None)
 
 
 def write_comparisons(cells, root: Path, suite: str, width: int, height: int, copy_to: Path | None) -> list[Path]:
     """``<root>/<suite>/compare/<motion>/comparison.mp4``: reference | SUMMON in physics | INFERACT (seed 0 runs)."""
     from inferact.eval.trajectory import Trajectory
     from inferact.scene.catalogue import builtin_objects
-    from inferact.viz.preview import layout_from_ground_truth
+    from inferact.scene.ground_truth import layout_from_ground_truth
     from inferact.viz.run_media import write_comparison_video
 
     objects = {o.name: o for o in builtin_objects()}
@@ -117,11 +123,26 @@ def write_comparisons(cells, root: Path, suite: str, width: int, height: int, co
         n = write_comparison_video(out, panels, table, ref.fps, width, height)
         print(f"compare {motion.name}: {out} ({n} frames)")
         written.append(out)
+        written.append(write_comparison_rrd(cells, motion, ref, ref_layout, table, out.with_suffix(".rrd")))
         if copy_to is not None and i < PAPER_VIDEO_MOTIONS:
             copy_to.mkdir(parents=True, exist_ok=True)
             with atomic_path(copy_to / f"{motion.name}.mp4") as tmp:
                 shutil.copyfile(out, tmp)
     return written
+
+
+def write_comparison_rrd(cells, motion, ref, ref_layout, objects, path: Path) -> Path:
+    """``comparison.rrd`` beside the video: the reference and every physics method's seed-0 rollout with a trajectory."""
+    from inferact.eval.trajectory import Trajectory
+    from inferact.viz.compare_recording import write_comparison_recording
+
+    panels = [("reference", "reference", ref.qpos, ref_layout)]
+    for c in cells:
+        traj_path = c.run_dir / "trajectory.npz"
+        if c.motion.name == motion.name and c.seed == 0 and c.method.physics and traj_path.is_file():
+            traj = Trajectory.load(traj_path)
+            panels.append((c.method.name, c.method.label, traj.qpos, traj.layout))
+    return write_comparison_recording(path, motion.name, panels, objects, ref.fps)
 
 
 def _results_dir(args, suite: str) -> Path:
@@ -131,8 +152,23 @@ def _results_dir(args, suite: str) -> Path:
     return Path("results") if args.preset == "paper" else Path(args.root) / suite / "results"
 
 
+def select_methods(cells, methods: str | None):
+    """The cells of the comma-separated ``methods`` (all when None); SUMMON in physics brings the SUMMON cell it reads."""
+    if not methods:
+        return cells
+    names = {c.method.name for c in cells}
+    chosen = {m.strip() for m in methods.split(",") if m.strip()}
+    unknown = sorted(chosen - names)
+    if unknown:
+        raise InferactError(f"--methods: unknown method {unknown[0]!r}; this suite has {', '.join(dict.fromkeys(c.method.name for c in cells))}")
+    if "summon_physics" in chosen:
+        chosen.add("summon")
+    return [c for c in cells if c.method.name in chosen]
+
+
 def cmd_suite(args) -> int:
-    from inferact.harness.suites import SUITES, evaluation_motions, expand_suite, get_preset, write_procedural_files
+    from inferact.harness.suites import (PROCEDURAL, SUITES, evaluation_motions, expand_suite, get_preset, motions_source,
+                                         procedural_suite, write_procedural_files)
 
     from inferact.harness.cli_checks import check_output_folder
 
@@ -142,30 +178,48 @@ def cmd_suite(args) -> int:
     program = (sys.executable, "-m", "inferact")
     root = check_output_folder(args.root, "--root")
     check_output_folder(_results_dir(args, suite), "--results")  # an unwritable output is refused before any run
+    source = motions_source(preset, args.motions)  # missing data: one-line error naming --motions proc
     motions = evaluation_motions(preset, args.motions, root, suite)
-    cells = expand_suite(suite, preset, root=root, program=program, motions=motions)
+    if args.minutes is not None and not args.minutes > 0:
+        raise InferactError(f"--minutes must be > 0, got {args.minutes}")
+    if args.curve_interval is not None and not args.curve_interval >= 1:
+        raise InferactError(f"--curve-interval must be >= 1 iteration, got {args.curve_interval}")
+    cells = select_methods(expand_suite(suite, preset, root=root, program=program, motions=motions), args.methods)
+    # Table 1 on clips keeps the procedural suite beside it: its ground truth gives the placement error
+    proc_motions = procedural_suite(preset, root, suite) if suite == "table1" and source != PROCEDURAL and not args.no_procedural else []
+    proc_cells = select_methods(expand_suite(suite, preset, root=root, program=program, motions=proc_motions),
+                                args.methods) if proc_motions else []
     results = _results_dir(args, suite)
     print(f"suite {suite} ({preset.name}): {len(cells)} runs over {len(motions)} motions "
           f"({', '.join(m.name for m in motions)}) x seeds {list(preset.seeds)}; runs under {root / suite}")
-    write_procedural_files(motions)
-    _, failed = run_cells(cells, program)
-    media_failed = [] if args.no_media else run_media_jobs(cells, program, *preset.media_size)
+    if proc_cells:
+        print(f"  + {len(proc_cells)} runs on the procedural motions ({', '.join(m.name for m in proc_motions)}) for "
+              f"table1_procedural (--no-procedural skips them)")
+    write_procedural_files(motions + proc_motions)
+    _, failed = run_cells(cells + proc_cells, program, args.minutes, args.curve_interval)
+    media_failed = [] if args.no_media else run_media_jobs(cells + proc_cells, program, *preset.media_size)
     outputs = []
+    what = "procedural motions (NOT the paper's SAMP clips)" if source == PROCEDURAL else f"clips of {source}, whole"
     if suite == "table1":
-        from inferact.harness.table import collect_records, write_table
+        from inferact.harness.table import SUMMON_CAPSULES, collect_records, write_table
 
         if not args.no_media:
             outputs += write_comparisons(cells, root, suite, *preset.media_size,
                                          copy_to=results / "videos" if args.preset == "paper" else None)
-        records, missing = collect_records(cells)
-        for name in missing:
-            print(f"no summary: {name}")
-        title = f"Table 1 (preset {preset.name}, motions {args.motions or 'procedural'}, seeds {list(preset.seeds)})"
-        outputs += write_table(records, [(m.name, m.label) for m in SUITES[suite]], results, title=title)
+        for these, stem, label in ((cells, "table1", what), (proc_cells, "table1_procedural", "procedural motions")):
+            if not these:
+                continue
+            records, missing = collect_records(these)
+            for name in missing:
+                print(f"no summary: {name}")
+            if records or stem == "table1":
+                title = f"Table 1 (preset {preset.name}, {label}, seeds {list(preset.seeds)})"
+                rows = [(m.name, m.label) for m in SUITES[suite]]
+                outputs += write_table(records, rows[:1] + [SUMMON_CAPSULES] + rows[1:], results, title=title, stem=stem)
     else:
         from inferact.harness.curves import variant_curves, write_curves
 
-        outputs += write_curves(variant_curves(cells), results, title=f"Ablation ({preset.name})")
+        outputs += write_curves(variant_curves(cells), results, title=f"Ablation ({preset.name}, {what})")
     elapsed = time.perf_counter() - started
     for path in outputs:
         print(f"wrote {path}")
@@ -225,10 +279,17 @@ def register(sub) -> None:
                          description=f"{help_text}. Every run is a subprocess of an existing command in its own folder under "
                                      "--root; finished runs are reused, unfinished ones resume, a folder holding a different "
                                      "run is refused before anything starts. Rerun the same command after an interrupt.")
-        t.add_argument("--preset", default="smoke", choices=("smoke", "paper"),
-                       help="smoke: one short sit motion, 1 seed, tiny PPO (2-core CPU); paper: 4 motions x 3 seeds (GPU)")
-        t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz) instead of the procedural motions; "
-                                                        "its sit / lie clips are used, cropped to the interaction")
+        t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"),
+                       help="smoke: one short procedural sit, 1 seed, tiny PPO (2-core CPU); paper: the SAMP sit / lie "
+                            "clips of ../shared/data/motions x 3 seeds (plus the procedural suite for table1_procedural)")
+        t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz; its sit / lie clips run whole), or "
+                                                        "'proc' for the procedural motions (default: paper -> the SAMP clips, smoke -> proc)")
+        t.add_argument("--methods", default=None, help="comma-separated subset of the suite's methods, e.g. full,plain_rl")
+        t.add_argument("--minutes", type=float, default=None,
+                       help="train each physics run at most this long in this call; rerun to continue (equal budgets)")
+        t.add_argument("--curve-interval", type=int, default=None,
+                       help="layout runs: a curve point every N iterations (default: num_iterations / 10; set it with --minutes)")
+        t.add_argument("--no-procedural", action="store_true", help="table1 on clips: skip the procedural runs of table1_procedural")
         t.add_argument("--root", default="runs", help="where run folders go (default runs/)")
         t.add_argument("--results", default=None, help="output folder (default: results/ for paper, runs/<suite>/results/ for smoke)")
         t.add_argument("--no-media", action="store_true", help="skip recordings, videos and plots")

@@ -12,7 +12,9 @@ from inferact.harness.cli_checks import add_force_option, check_output_folder
 from inferact.harness.resume import RUN_OUTPUTS
 from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 
-VARIANT_NAMES = ("full", "no_contact_gate", "no_pose_prior", "plain_rl", "posa_labels")
+from ablations.variants import VARIANTS
+
+VARIANT_NAMES = tuple(VARIANTS)
 
 
 def build_config(args):
@@ -24,6 +26,7 @@ def build_config(args):
                        preset=args.preset, seed=args.seed)
     num_objects = len(load_objects(args.objects))
     cfg = sync_network(apply_overrides(resolve_config(cfg, num_objects), args.set or []), num_objects)
+    cfg = dataclasses.replace(cfg, env=cfg.env.resolved())  # 'auto' made concrete: the run records what ran
     if args.minutes is not None:
         if not args.minutes > 0:
             raise InferactError(f"--minutes must be > 0, got {args.minutes}")
@@ -37,10 +40,11 @@ def cmd_train(args) -> int:
     from inferact.harness.resume import FINISHED, RESUME, training_mode
     from inferact.harness.run_dir import run_path, run_segment
     from inferact.layout.dual import config_to_dict, setup, train_layout
-    from inferact.rl.track_cli import _identity
+    from inferact.rl.track_cli import _identity, physics_meta
 
     cfg = build_config(args)
     st = setup(cfg)  # loads and validates every input before anything compiles
+    cfg = st.config  # with the controller's initial pose bias derived from the clips
     out = Path(args.out) if args.out else run_path("layout", cfg.variant, "+".join(st.names), cfg.seed)
     config_dict = config_to_dict(cfg)
     if args.out:
@@ -51,11 +55,17 @@ def cmd_train(args) -> int:
         print(f"already finished: {out / 'summary.json'}")
         return 0
     resume = mode == RESUME
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
     atomic_write_json(out / "config.json", config_dict)
     print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "
           f"{cfg.ppo.num_iterations} iterations of {cfg.ppo.batch_size} steps" + (" (resuming)" if resume else ""))
-    with run_segment(out, sys.argv) as meta:
+    from inferact.layout.outputs import initial_placement
+
+    for rec in initial_placement(st):
+        gt = f"; {', '.join(f'{d:.2f}' for d in rec['mean_to_gt_m'])} m from the ground truth" if "mean_to_gt_m" in rec else ""
+        print(f"{rec['motion']}: initial placement mean ({rec['mean_xy'][0]:.2f}, {rec['mean_xy'][1]:.2f}), "
+              f"std ({rec['std_xy'][0]:.2f}, {rec['std_xy'][1]:.2f}) m{gt}")
+    with run_segment(out, sys.argv, **physics_meta(cfg.env)) as meta:
         summary = train_layout(st, out, resume=resume, progress=not args.quiet)
         meta["training_finished"] = bool(summary["finished"])
     _print_records(summary["records"])
@@ -71,6 +81,11 @@ def _print_records(records: list[dict]) -> None:
         p = r["placement"] or [float("nan")] * 3
         print(f"{r['motion']}: {r['top_object']} p={r['top_object_prob']:.2f} h={r['support_height']:.2f} at "
               f"({p[0]:.2f}, {p[1]:.2f}, yaw {p[2]:.2f}){gt}  tracking {r['tracking_score']:.3f} success {r['success']:.2f}")
+        if len(r.get("layout", [])) > 1:  # several objects (L from the pose clusters): every slot and its error
+            for j, slot in enumerate(r["layout"]):
+                print(f"  slot {j}: {slot['object']} at ({slot['x']:.2f}, {slot['y']:.2f}, yaw {slot['yaw']:.2f})")
+            for g, err in zip(r.get("gt_layout", []), r.get("placement_errors_m", [])):
+                print(f"  ground-truth {g['category']}: nearest slot {err:.2f} m away")
 
 
 def evaluate_run(run_dir: Path, num_rollouts: int | None = None) -> dict:
@@ -129,7 +144,7 @@ def register(sub) -> None:
     t.add_argument("--objects", default="builtin", help="'builtin' (32 objects) or a folder of object JSONs / meshes")
     t.add_argument("--variant", default="full", choices=VARIANT_NAMES, help="ablation variant (ablations/variants.py)")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
-    t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
+    t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"), help="smoke: 2-core CPU in minutes; cpu: real learning on a few cores (native backend); paper: GPU scale")
     t.add_argument("--seed", type=int, default=0, help="training seed (and the default run folder's s<seed>)")
     t.add_argument("--out", help="run folder (default runs/layout/<variant>/<motions>/s<seed>)")
     t.add_argument("--minutes", type=float,

@@ -20,6 +20,16 @@ def _identity(config_dict: dict) -> dict:
     return d
 
 
+def physics_meta(env_config) -> dict:
+    """What meta.json records about the physics: the backend and, on native, its threads."""
+    from inferact.sim.config import available_threads
+
+    meta = {"backend": env_config.backend}
+    if env_config.backend == "native":
+        meta["threads"] = env_config.threads or available_threads()
+    return meta
+
+
 def build_config(args) -> "TrackConfig":
     from inferact.harness.overrides import apply_overrides
     from inferact.rl.tracker import TrackConfig, resolve_config
@@ -27,6 +37,7 @@ def build_config(args) -> "TrackConfig":
     cfg = TrackConfig(motions=tuple(args.motion), layout=args.layout, crop=args.crop, preset=args.preset, seed=args.seed)
     cfg = resolve_config(cfg)
     cfg = apply_overrides(cfg, args.set or [])
+    cfg = dataclasses.replace(cfg, env=cfg.env.resolved())  # 'auto' made concrete: the run records what ran
     if args.minutes is not None:
         if not args.minutes > 0:
             raise InferactError(f"--minutes must be > 0, got {args.minutes}")
@@ -52,12 +63,12 @@ def cmd_train(args) -> int:
     if mode == FINISHED:
         print(f"already finished: {out / 'summary.json'}")
         return 0
-    warn_if_cpu_stall_risk(st.config.ppo.num_envs)
+    warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
     atomic_write_json(out / "config.json", config_dict)
     for name, layout in zip(st.names, st.layouts):
         slots = ", ".join(f"{s.object} at ({s.placement.x:.2f}, {s.placement.y:.2f}, yaw {s.placement.yaw:.2f})" for s in layout.slots) or "no object"
         print(f"{name}: {st.motions[st.names.index(name)].num_frames} frames; {slots}")
-    with run_segment(out, sys.argv) as meta:
+    with run_segment(out, sys.argv, **physics_meta(cfg.env)) as meta:
         summary = train_tracker(st, out, resume=mode == RESUME, progress=not args.quiet)
         meta["training_finished"] = bool(summary["finished"])
     print(f"tracking score {summary['tracking_score']:.3f}  success {summary['success_rate']:.2f}  "
@@ -72,7 +83,7 @@ def cmd_eval(args) -> int:
 
     if not args.rollouts >= 1:
         raise InferactError(f"--rollouts must be >= 1, got {args.rollouts}")
-    result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts))
+    result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts), backend=args.backend)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -93,7 +104,8 @@ def register(sub) -> None:
                    help="motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45")
     t.add_argument("--layout", default="auto", help="'auto' (the object each motion implies), 'none', or a layout JSON for every clip")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
-    t.add_argument("--preset", default="smoke", choices=("smoke", "paper"), help="smoke: 2-core CPU in minutes; paper: GPU scale")
+    t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"),
+                   help="smoke: a 2-core CPU in minutes; cpu: real learning on a few cores (native backend); paper: GPU scale")
     t.add_argument("--seed", type=int, default=0, help="training seed (and the default run folder's s<seed>)")
     t.add_argument("--out", help="run folder (default runs/track/tracker/<motions>/s<seed>)")
     t.add_argument("--resume", action="store_true",
@@ -111,4 +123,9 @@ def register(sub) -> None:
     e.add_argument("run_dir", help="a tracker run folder (written by inferact track train)")
     e.add_argument("--rollouts", type=int, default=16, help="perturbed rollouts per clip (default 16)")
     e.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    e.add_argument("--backend", choices=("auto", "native", "mjx"),
+                   help="physics backend to evaluate on (default: the run's); a policy trained on one runs on the other")
     e.set_defaults(func=cmd_eval)
+    from inferact.rl.track_publish import register_publish
+
+    register_publish(s)
