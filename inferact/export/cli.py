@@ -140,7 +140,9 @@ def cmd_export(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("export", help="a run's scene as GLB (Blender, glTF viewers) and its simulated motion as BVH and .npz")
+    p = sub.add_parser("export", help="a run's scene as GLB (Blender, glTF viewers) and its simulated motion as BVH and .npz",
+                       description="Export a run's generated scene as GLB and the controller's simulated motion (not the "
+                                   "reference) as BVH on the humanoid skeleton at the motion's frame rate and as the project's .npz.")
     p.add_argument("run", help="run folder (tracker, layout, SUMMON in physics, or SUMMON for the scene only)")
     p.add_argument("--format", default="all", choices=FORMATS + ("all",), help="what to write (default all)")
     p.add_argument("--out", default=None, help="output folder (default RUN/export/)")

@@ -37,20 +37,26 @@ def cmd_diff(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("runs", help="index of run folders: list (filter with --where), show one, diff two")
+    p = sub.add_parser("runs", help="index of run folders: list (filter with --where), show one, diff two",
+                       description="An experiment index read from the run folders themselves (config.json, meta.json, "
+                                   "summaries, metrics): no database, so it works on a cluster's shared storage too.")
     rs = p.add_subparsers(dest="runs_command", metavar="SUBCOMMAND", required=True)
-    ls = rs.add_parser("list", help="one row per run folder under ROOT: method, motion, seed, status, metrics, commit")
+    ls = rs.add_parser("list", help="one row per run folder under ROOT: method, motion, seed, status, metrics, commit",
+                       description="One row per run folder under ROOT (suite, method/variant, motion, seed, backend, device, "
+                                   "status, env steps, tracking score, success, minutes, commit, dirty), sorted and filterable.")
     ls.add_argument("root", nargs="?", default="runs", help="folder holding run folders (default runs/)")
     ls.add_argument("--where", nargs="+", metavar="KEY=VALUE",
                     help="keep runs where every KEY (a column, or a dotted config key such as ppo.num_envs) equals VALUE")
     ls.add_argument("--json", action="store_true", help="print the rows as JSON")
     ls.set_defaults(func=cmd_list)
-    sh = rs.add_parser("show", help="a run's config, provenance segments and latest metrics")
+    sh = rs.add_parser("show", help="a run's config, provenance segments and latest metrics",
+                       description="Print one run folder's config, its meta.json segments (one per invocation) and its latest metrics.")
     sh.add_argument("run", help="run folder")
-    sh.add_argument("--json", action="store_true")
+    sh.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     sh.set_defaults(func=cmd_show)
-    df = rs.add_parser("diff", help="config keys that differ between two runs, and the metric deltas")
-    df.add_argument("run_a")
-    df.add_argument("run_b")
-    df.add_argument("--json", action="store_true")
+    df = rs.add_parser("diff", help="config keys that differ between two runs, and the metric deltas",
+                       description="The dotted config keys whose values differ between two run folders, and B - A of their metrics.")
+    df.add_argument("run_a", help="first run folder (A)")
+    df.add_argument("run_b", help="second run folder (B)")
+    df.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     df.set_defaults(func=cmd_diff)
