@@ -147,16 +147,12 @@ class Cell:
 
 def procedural_motion(spec: str) -> EvalMotion:
     """The :class:`EvalMotion` of a ``proc:KIND:HEIGHT[:SEED]`` spec (name as :func:`synthesize` gives it)."""
-    parts = spec.split(":")
-    if len(parts) not in (3, 4) or parts[0] != "proc":
-        raise InferactError(f"procedural motion spec {spec!r} must look like proc:sit:0.45 or proc:lie:0.2:3")
-    try:
-        height, seed = float(parts[2]), int(parts[3]) if len(parts) == 4 else 0
-    except ValueError:
-        raise InferactError(f"procedural motion spec {spec!r}: height must be a number and seed an integer") from None
-    if parts[1] not in ("sit", "lie", "sit_lie"):
+    from inferact.motion.spec import parse_procedural
+
+    kind, height, seed = parse_procedural(spec)
+    if kind not in ("sit", "lie", "sit_lie"):
         raise InferactError(f"evaluation motions are sit, lie or sit_lie interactions, got {spec!r}")
-    return EvalMotion(f"{parts[1]}_h{height:.2f}_s{seed}", spec, parts[1])
+    return EvalMotion(f"{kind}_h{height:.2f}_s{seed}", spec, kind)
 
 
 def folder_motions(folder: str | Path) -> list[EvalMotion]:

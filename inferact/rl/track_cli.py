@@ -95,8 +95,8 @@ def cmd_eval(args) -> int:
 
 def register(sub) -> None:
     p = sub.add_parser("track", help="train / evaluate the motion-imitation controller",
-                       description="The motion-imitation controller: PPO on the MJX tracking env (train, resumable) "
-                                   "and re-evaluation of a run's latest checkpoint (eval).")
+                       description="The motion-imitation controller: PPO over the native MuJoCo or MJX tracking env (train, resumable), "
+                                   "re-evaluation of a run's latest checkpoint on either backend (eval), results tables (publish).")
     s = p.add_subparsers(dest="track_command", metavar="SUBCOMMAND", required=True)
     t = s.add_parser("train", help="train the controller on clips (resumable)",
                      description="Train the PPO motion-imitation controller. Re-running the same command resumes an unfinished run.")
