@@ -125,14 +125,18 @@ def test_killed_tracker_run_resumes_from_its_checkpoint(tmp_path):
     assert not (out / "summary.json").exists(), "the run finished before it was killed; the test needs more iterations"
     saved = sorted(int(p.name.split("_")[1]) for p in (out / "checkpoints").iterdir() if p.name.startswith("ckpt_"))
     before = _train_records(out / "metrics.jsonl")
+    before_text = (out / "metrics.jsonl").read_text()
     assert saved and max(saved) < 40
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-    after = _train_records(out / "metrics.jsonl")[len(before):]
-    last = max(saved)
-    # the rerun continued after a saved checkpoint (not from iteration 1) and went on to the end
-    assert after and after[0] > 1 and after[0] - 1 in saved and after[0] - 1 <= last + 1, (saved, before, after)
-    assert after[-1] == 40 and json.loads((out / "train_state.json").read_text())["iteration"] == 40
+    final = _train_records(out / "metrics.jsonl")
+    # every iteration logged once: records after the resumed checkpoint were dropped, then redone
+    assert final == list(range(1, 41)), final
+    # the rerun continued from a saved checkpoint (not from iteration 1): the records up to it are the killed run's own
+    before_lines = [line for line in before_text.splitlines() if line.strip()]
+    kept = [line for line in (out / "metrics.jsonl").read_text().splitlines() if line in before_lines]
+    assert kept and len(kept) in saved and len(kept) <= max(saved), (saved, before, len(kept))
+    assert json.loads((out / "train_state.json").read_text())["iteration"] == 40
     assert json.loads((out / "summary.json").read_text())["finished"]
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from inferact.errors import InferactError
-from inferact.harness.atomic import writes_atomically
+from inferact.harness.atomic import atomic_savefig
 
 CATEGORY_COLORS = {"chair": "#4c72b0", "sofa": "#dd8452", "stool": "#55a868", "bed": "#c44e52", "table": "#8172b3",
                    "other": "#937860"}
@@ -36,7 +36,6 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2]))
 
 
-@writes_atomically
 def plot_object_probabilities(distribution: dict, path: str | Path, top_k: int = 8) -> Path:
     """Bars of the top-``top_k`` object probabilities per motion and active slot (``generator.json``)."""
     panels = [(m["motion"], s) for m in distribution.get("motions", []) for s in m["slots"] if s["active"]]
@@ -55,12 +54,11 @@ def plot_object_probabilities(distribution: dict, path: str | Path, top_k: int =
     it = distribution.get("iteration")
     fig.suptitle("object-selection probabilities" + (f" (iteration {it})" if it is not None else ""), fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)  # never a half-written png under the final name
     plt.close(fig)
     return Path(path)
 
 
-@writes_atomically
 def plot_contact_values(labels_by_motion: dict[str, dict[str, np.ndarray]], path: str | Path, fps: float = 30.0) -> Path:
     """V(p,1), V(p,0) per reference frame with the pseudo-label shading (``read_pseudo_labels`` output per motion)."""
     if not labels_by_motion:
@@ -84,6 +82,6 @@ def plot_contact_values(labels_by_motion: dict[str, dict[str, np.ndarray]], path
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic_savefig(fig, path, dpi=110)  # never a half-written png under the final name
     plt.close(fig)
     return Path(path)
