@@ -1,7 +1,7 @@
 """``inferact track publish RUN... --out results/tracker``: a tracker run's results into the committed tables.
 
 Per run: its learning curve (``learning_curve.csv`` / ``.png``, tracking score and success vs
-env steps and vs wall minutes) is copied to ``OUT/<backend>/<run name>/``, and one record per
+env steps and vs wall minutes) is copied to ``OUT/cpu|gpu/<run name>/``, and one record per
 clip goes into ``OUT/summary.json`` (``{"records": [...]}``). A record is keyed by (motion,
 backend, device, run name): publishing the same run again replaces its records, never
 duplicates them. Everything comes from the run folder (config, meta, summary, metrics); nothing
@@ -25,6 +25,11 @@ def _read_json(path: Path) -> dict:
         return json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise InferactError(f"cannot read {path} ({type(exc).__name__}); is it a finished tracker run folder?") from None
+
+
+def machine_kind(device: str | None) -> str:
+    """'cpu' or 'gpu': the folder a run's curves go to (``results/tracker/cpu/``, ``.../gpu/``)."""
+    return "cpu" if str(device or "cpu").startswith("cpu") else "gpu"
 
 
 def run_name(run_dir: Path) -> str:
@@ -72,8 +77,11 @@ def publish(run_dirs: list[Path], out: Path) -> tuple[Path, list[dict]]:
     keys = {tuple(r.get(k) for k in KEY) for r in new}
     merged = [r for r in old if tuple(r.get(k) for k in KEY) not in keys] + new
     merged.sort(key=lambda r: (str(r.get("backend")), str(r.get("motion")), str(r.get("device")), str(r.get("run"))))
+    from inferact.rl.tracker import write_learning_curve
+
     for d, records in zip(run_dirs, per_run):
-        dest = out / records[0]["backend"] / records[0]["run"]
+        write_learning_curve(d)  # derived from metrics.jsonl, so the copy matches the run's records
+        dest = out / machine_kind(records[0]["device"]) / records[0]["run"]
         dest.mkdir(parents=True, exist_ok=True)
         for name in ("learning_curve.csv", "learning_curve.png", "summary.json", "config.json"):
             if (d / name).is_file():

@@ -298,7 +298,8 @@ def make_summary(st: TrackerSetup, final_eval: dict, train_seconds: float) -> di
 
 
 def write_learning_curve(run_dir: Path) -> Path:
-    """``learning_curve.csv`` (+ ``.png``, + the TensorBoard events): tracking score and success per clip vs env steps, from metrics.jsonl."""
+    """``learning_curve.csv`` (+ ``.png``, + the TensorBoard events): tracking score and success per clip vs env steps
+    and vs wall minutes, from metrics.jsonl."""
     records = read_jsonl(run_dir / "metrics.jsonl")
     write_events(run_dir, records)
     evals = [r for r in records if r.get("kind") == "eval"]
@@ -314,14 +315,17 @@ def write_learning_curve(run_dir: Path) -> Path:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
+        # top row against env steps, bottom row against wall minutes of training
+        fig, axes = plt.subplots(2, 2, figsize=(9, 6.4))
         for name in dict.fromkeys(c["motion"] for r in evals for c in r["clips"]):
-            xs = [r["env_steps"] / 1e6 for r in evals for c in r["clips"] if c["motion"] == name]
-            ax[0].plot(xs, [c["tracking_score"] for r in evals for c in r["clips"] if c["motion"] == name], label=name)
-            ax[1].plot(xs, [c["success_rate"] for r in evals for c in r["clips"] if c["motion"] == name], label=name)
-        for a, t in zip(ax, ("tracking score", "success rate")):
-            a.set_xlabel("env steps (M)"), a.set_ylabel(t), a.set_ylim(0, 1.02), a.grid(alpha=0.3)
-        ax[0].legend(fontsize=7)
+            mine = [(r, c) for r in evals for c in r["clips"] if c["motion"] == name]
+            for row, xs in ((0, [r["env_steps"] / 1e6 for r, _ in mine]), (1, [r["train_seconds"] / 60 for r, _ in mine])):
+                axes[row, 0].plot(xs, [c["tracking_score"] for _, c in mine], label=name)
+                axes[row, 1].plot(xs, [c["success_rate"] for _, c in mine], label=name)
+        for row, xlabel in ((0, "env steps (M)"), (1, "training minutes (wall)")):
+            for a, t in zip(axes[row], ("tracking score", "success rate")):
+                a.set_xlabel(xlabel), a.set_ylabel(t), a.set_ylim(0, 1.02), a.grid(alpha=0.3)
+        axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
         atomic_savefig(fig, run_dir / "learning_curve.png", dpi=110)
         plt.close(fig)
