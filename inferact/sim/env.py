@@ -1,4 +1,8 @@
-"""The batched MJX motion-tracking environment (playground style: pure reset/step for ONE env; vmap to batch).
+"""The motion-tracking environment (playground style: pure reset/step for ONE env; vmap to batch).
+
+:class:`TrackingEnvBase` holds everything but the physics, shared by both backends;
+:class:`TrackingEnv` is its MJX backend (GPUs) and :class:`inferact.sim.native_env.NativeTrackingEnv`
+the native MuJoCo one (CPUs). Pick one with :func:`inferact.sim.backends.make_tracking_env`.
 
 Per env: a reference clip and time (reference state initialisation), a layout
 (object id + x, y, yaw per slot, in ``info``) realised through mocap poses and
