@@ -25,7 +25,7 @@ from inferact.sim.observation import observation_size
 SEAT_TOP = 0.405
 FACING_X = -np.pi / 2  # the object's front (+y) turned to face +x, where the humanoid looks
 CONFIG = EnvConfig(
-    episode_length=6,
+    episode_length=12,  # > the 10 steps of the backends' agreement test: one uninterrupted episode
     # no box-box pairs (feet) in the test model: they are the slowest collision function to compile on CPU
     object_contact_geoms=("pelvis", "upper_waist", "torso", "right_thigh", "left_thigh", "right_shin", "left_shin"),
 )
@@ -129,7 +129,7 @@ def test_time_limit_truncates_and_auto_resets(env, fns, start):
     np.testing.assert_array_equal(np.asarray(s.done), [1.0, 1.0])
     np.testing.assert_array_equal(np.asarray(s.info["truncation"]), [1.0, 1.0])
     np.testing.assert_array_equal(np.asarray(s.info["step"]), [0, 0])
-    np.testing.assert_array_equal(np.asarray(s.info["ref_frame_index"]), [6, 6])  # the step that ended: 6 frames in
+    np.testing.assert_array_equal(np.asarray(s.info["ref_frame_index"]), [12, 12])  # the step that ended: 12 frames in
 
 
 def test_bad_layouts_and_motions_fail_before_compiling(env):
@@ -153,23 +153,26 @@ def test_bad_layouts_and_motions_fail_before_compiling(env):
 
 
 def test_backends_agree_on_the_same_states_and_targets():
-    """Same reference state, same PD targets (mid-range: the character folds up and hits the seat):
-    body positions after 1 control step within 1 cm, after 10 within 5 cm (measured: ~1e-6 m and
-    ~1e-4 m, float32 vs float64 and the solver's warm start); every step's contact flag equal."""
+    """Same reference state, same PD targets (60 % of the held seated pose: the body moves ~0.23 m and
+    keeps hitting the seat, with no episode end in the 10 steps): body positions after 1 control step
+    within 1 cm, over 10 within 5 cm, every step's contact flag equal. Measured: 1.4 mm after 1 step,
+    at most 1.4 mm over the 10 (float32 vs float64 and the solver's warm start)."""
     trajectories = {}
     for backend in sorted(BACKENDS):
         env, (_, step) = backend_env(backend)
         s = jax.jit(jax.vmap(lambda k: env.reset_to(k, 0, 0.0)))(jax.random.split(jax.random.PRNGKey(0), 2))
+        action = 0.6 * _hold_pose_action(env)
         body, contact = [], []
         for _ in range(10):
-            s = step(s, jnp.zeros((2, env.action_size)))
+            s = step(s, action)
+            assert not np.asarray(s.done).any(), "an episode ended: the comparison needs one uninterrupted episode"
             body.append(np.asarray(env_body_positions(env, s)[0]))
             contact.append(np.asarray(s.metrics["contact"]))
         trajectories[backend] = np.array(body), np.array(contact)
     (b_mjx, c_mjx), (b_nat, c_nat) = trajectories["mjx"], trajectories["native"]
     err = np.linalg.norm(b_mjx - b_nat, axis=-1).max(axis=-1)
     assert np.abs(b_mjx[-1] - b_mjx[0]).max() > 0.05, "the test motion should move the body"
-    assert err[0] < 0.01 and err[-1] < 0.05, err
+    assert err[0] < 0.01 and err.max() < 0.05, err
     np.testing.assert_array_equal(c_mjx, c_nat)
 
 
