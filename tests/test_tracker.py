@@ -94,6 +94,8 @@ def test_publish_merges_records_without_duplicates(run_dir, tmp_path, capsys):
     rec = records[0]
     assert rec["motion"] == "sit_h0.45_s0" and rec["backend"] == "native" and rec["device"].startswith("cpu")
     assert rec["env_steps"] == 32 and rec["command"].startswith("inferact track train")
+    segments = json.loads((run_dir / "meta.json").read_text())["segments"]
+    assert rec["segment_commits"] == list(dict.fromkeys(s["commit"] for s in segments)) and rec["segment_commits"][-1] == rec["commit"]
     assert (out / "cpu" / rec["run"] / "learning_curve.csv").is_file()
     assert main(["track", "publish", str(tmp_path / "nothing"), "--out", str(out)]) == 2
     assert "no config.json" in capsys.readouterr().err

@@ -142,6 +142,15 @@ def _convert_legacy_normalizer(entries: dict, stored: Any, wanted: set[str]) -> 
     return out
 
 
+def _open_checkpoint(path: Path) -> tuple[dict, Any]:
+    """(manifest, open state.npz) of a checkpoint folder; a missing or truncated file is a one-line error."""
+    try:
+        meta = json.loads((path / "manifest.json").read_text())
+        return meta, np.load(path / "state.npz", allow_pickle=False)
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:  # e.g. a truncated state.npz
+        raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
+
+
 def load_checkpoint(path: str | Path, template: Any) -> Any:
     """A train state shaped like ``template`` with the leaves stored at ``path``.
 
@@ -149,11 +158,7 @@ def load_checkpoint(path: str | Path, template: Any) -> Any:
     (e.g. the network or num_envs changed since the checkpoint was written).
     """
     path = Path(path)
-    try:
-        meta = json.loads((path / "manifest.json").read_text())
-        stored = np.load(path / "state.npz", allow_pickle=False)
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:  # e.g. a truncated state.npz
-        raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
+    meta, stored = _open_checkpoint(path)
     try:
         return _fill_template(path, meta, stored, template)
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:  # a member cut short or missing
@@ -207,11 +212,7 @@ def load_model_params(path: str | Path, networks) -> Any:
     policy, value = networks.init(jax.random.PRNGKey(0))
     template = {"policy_params": policy, "value_params": value, "normalizer": init_normalizer(networks.observation_size)}
     path = Path(path)
-    try:
-        meta = json.loads((path / "manifest.json").read_text())
-        stored = np.load(path / "state.npz", allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
+    meta, stored = _open_checkpoint(path)
     entries = {e["key"]: e for e in meta["leaves"]}
     out = {}
     with stored:

@@ -45,6 +45,8 @@ def run_records(run_dir: Path) -> list[dict]:
     config, meta, summary = (_read_json(run_dir / n) for n in ("config.json", "meta.json", "summary.json"))
     backend = config.get("env", {}).get("backend") or meta.get("backend", "mjx")
     argv = meta.get("argv") or []
+    # a run continued over several calls may span commits: each call's (meta.json segments), in order
+    commits = list(dict.fromkeys(s.get("commit") for s in meta.get("segments") or [] if s.get("commit")))
     records = []
     for clip in summary["clips"]:
         records.append({
@@ -62,6 +64,7 @@ def run_records(run_dir: Path) -> list[dict]:
             "finished": bool(summary.get("finished")),
             "command": " ".join(["inferact", *argv[1:]]) if argv else None,
             "commit": summary.get("commit"),
+            "segment_commits": commits or [summary.get("commit")],
             "date": (meta.get("end_time") or meta.get("start_time") or "")[:10],
             "run": run_name(run_dir),
         })

@@ -49,8 +49,10 @@ class EnvConfig:
     the same on both backends."""
     episode_length: int = 512
     """Control steps before a time-limit end (``info['truncation']``)."""
-    termination_distance: float = 0.5
-    """End the episode when any of hands, feet, head, pelvis is farther than this (metres) from the reference."""
+    termination_distance: float = 0.3
+    """End the episode when any of hands, feet, head, pelvis is farther than this (metres) from the reference.
+    0.3 = the evaluation's success distance, so training ends exactly the episodes evaluation calls failed:
+    on proc:sit:0.45 (cpu preset, 30 min) success went from 0.00 at 0.5 m to 0.75 (1.0 at 14 min)."""
     fall_height: float = 0.3
     """End the episode when the pelvis or head is this much (metres) lower than the reference's."""
     reference_state_init: bool = True

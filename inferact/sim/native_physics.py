@@ -77,6 +77,7 @@ class NativePhysics:
         self._models: OrderedDict[tuple[int, ...], mujoco.MjModel] = OrderedDict()
         self._datas = [mujoco.MjData(self.model) for _ in range(self.threads)]
         self._kin_data = mujoco.MjData(self.model)
+        self._warm: np.ndarray | None = None
         # nthread=0 runs on the calling thread; a pool needs one MjData per thread
         self._runner = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         self.nstate = mujoco.mj_stateSize(self.model, _STATE)
@@ -123,13 +124,19 @@ class NativePhysics:
             [ctrl, np.asarray(mocap_pos).reshape(n, -1), np.asarray(mocap_quat).reshape(n, -1)], axis=-1)
         control = np.broadcast_to(control[:, None, :], (n, self.substeps, self.ncontrol))
         state, sensors = self._runner.rollout(models, self._datas, state0, control, control_spec=_CONTROL, nstep=self.substeps,
-                             initial_warmstart=np.zeros((n, self._nv)))
+                             initial_warmstart=self._zero_warmstart(n))
         final = state[:, -1]
         qpos1 = final[:, 1:1 + self._nq]
         qvel1 = final[:, 1 + self._nq:1 + self._nq + self._nv]
         hit = (sensors[:, :, self._found_cols] > 0) & (sensors[:, :, self._dist_cols] < self.contact_distance)
         touched = hit.any(axis=(1, 2))
         return qpos1, qvel1, self.kinematics(qpos1), touched
+
+    def _zero_warmstart(self, n: int) -> np.ndarray:
+        """(n, nv) zeros, allocated once per batch size: every control step starts the solver cold, as MJX does."""
+        if self._warm is None or self._warm.shape[0] != n:
+            self._warm = np.zeros((n, self._nv))
+        return self._warm
 
     def kinematics(self, qpos, mask=None):
         """Body positions (N, 15, 3) by ``mj_kinematics``; with ``mask`` only those envs (the rest zero)."""
