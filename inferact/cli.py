@@ -38,8 +38,10 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def _sigterm_as_interrupt(signum, frame):
-    # a suite stopping its runs (or a batch system) sends SIGTERM: record it as an interrupt, like Ctrl-C
-    raise KeyboardInterrupt
+    # a suite stopping its runs (or a batch system) sends SIGTERM: record it as an interrupt, like Ctrl-C;
+    # one that comes while an interrupt is being handled (Ctrl-C reaches a suite's runs twice) lets the cleanup finish
+    if not isinstance(sys.exc_info()[1], KeyboardInterrupt):
+        raise KeyboardInterrupt
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,6 +84,13 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"error: {where}{exc.strerror or exc}; check the path and its permissions", file=sys.stderr)
         return 2
+    except Exception as exc:
+        from inferact.harness.interrupts import is_interrupt
+
+        if not is_interrupt(exc):  # a Ctrl-C inside the native physics reaches here as XLA's runtime error
+            raise
+        print("interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -24,3 +24,14 @@ def shared_data() -> Path:
     if not (SHARED_DATA / "motions").is_dir():
         pytest.skip("../shared/data is not present")
     return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def layout_smoke_run(tmp_path_factory) -> Path:
+    """One uninterrupted smoke layout run (in this process), the reference of the layout and Table 1 interrupt tests."""
+    from inferact.cli import main
+    from run_outputs import LAYOUT_SMOKE_ARGS
+
+    out = tmp_path_factory.mktemp("layout_smoke") / "run"
+    assert main([*LAYOUT_SMOKE_ARGS, "--out", str(out)]) == 0
+    return out

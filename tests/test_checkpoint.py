@@ -105,3 +105,29 @@ def test_checkpoint_with_the_pre_brax_normaliser_loads(tmp_path):
     for name in ("mean", "std", "summed_variance"):
         np.testing.assert_allclose(np.asarray(getattr(loaded.normalizer, name)),
                                    np.asarray(getattr(ts.normalizer, name)), rtol=1e-6)
+
+
+def test_extras_are_saved_in_the_same_folder_and_loaded_by_name(tmp_path):
+    """State kept outside the train state (the layout generator's) lives in the checkpoint folder itself, so
+    it appears, and is pruned, together with the train state."""
+    cfg = _config(num_envs=8)
+    nets = make_ppo_networks(cfg.network, ENV.observation_size, ENV.action_size)
+    ts = init_train_state(ENV, nets, cfg)
+    extra = {"rng": jax.random.PRNGKey(3), "window": np.arange(6, dtype=np.float32).reshape(2, 3), "started": np.int32(1)}
+    for step in range(3):
+        path = ckpt.save_checkpoint(tmp_path, ts.replace(step=ts.step + step), cfg, keep=2, extras={"layout": extra})
+    assert [p.name for p in ckpt.list_checkpoints(tmp_path)] == ["ckpt_0000000001", "ckpt_0000000002"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ckpt_0000000001", "ckpt_0000000002"]  # no .tmp_ left
+    assert ckpt.checkpoint_extras(path) == ("layout",) and ckpt.verify_checkpoint(path) == path
+    template = {"rng": jax.random.PRNGKey(0), "window": np.zeros((2, 3), np.float32), "started": np.int32(0)}
+    loaded = ckpt.load_checkpoint(path, template, extra="layout")
+    for key in extra:
+        assert np.array_equal(np.asarray(loaded[key]), np.asarray(extra[key])), key
+    assert int(ckpt.load_checkpoint(path, ts).step) == 2  # the train state loads as before
+    with pytest.raises(InferactError, match="holds no generator state"):
+        ckpt.load_checkpoint(path, template, extra="generator")
+    with pytest.raises(InferactError, match="config changed"):
+        ckpt.load_checkpoint(path, {**template, "window": np.zeros((3, 3), np.float32)}, extra="layout")
+    (path / "layout.npz").write_bytes((path / "layout.npz").read_bytes()[:40])  # damaged: refused before any env is built
+    with pytest.raises(InferactError, match="damaged"):
+        ckpt.verify_checkpoint(path)

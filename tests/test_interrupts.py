@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from run_outputs import OutputWatcher, records, timeless
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
@@ -143,3 +145,83 @@ def test_suite_interrupt_reaches_its_runs_and_the_rerun_completes_them(clips, tm
     assert outcome.ok, (tmp_path / "cell.log").read_text()
     assert [r["motion"] for r in json.loads((out / "summary.json").read_text())] == ["sit_h0.40_s0", "sit_h0.50_s0"]
     assert [s["status"] for s in json.loads((out / "meta.json").read_text())["segments"]] == ["interrupted", "finished"]
+
+
+def test_interrupt_inside_the_native_physics_is_an_interrupt(tmp_path):
+    """Ctrl-C while a host callback (the native physics) runs reaches Python as XLA's runtime error; the run
+    records it as interrupted and the command ends as interrupted, not as a failure."""
+    import threading
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from inferact.harness.interrupts import host_callback
+    from inferact.harness.run_dir import run_segment
+
+    started = threading.Event()
+
+    @host_callback
+    def physics(x):
+        started.set()
+        deadline = time.perf_counter() + 10.0
+        while time.perf_counter() < deadline:  # Python bytecode: the signal handler runs in here
+            pass
+        return np.asarray(x)
+
+    step = jax.jit(lambda x: jax.pure_callback(physics, jax.ShapeDtypeStruct(x.shape, x.dtype), x))
+    threading.Thread(target=lambda: started.wait() and os.kill(os.getpid(), signal.SIGINT), daemon=True).start()
+    with pytest.raises(KeyboardInterrupt):
+        with run_segment(tmp_path, ["test"], device="cpu"):
+            jax.block_until_ready(step(jnp.zeros(3)))
+    assert json.loads((tmp_path / "meta.json").read_text())["status"] == "interrupted"
+
+
+SUITE = ("suite", "table1", "--methods", "inferact", "--no-media")
+CELL = Path("table1") / "inferact" / "sit_h0.45_s0" / "s0"
+# where in the cell's progress the Ctrl-C lands: its compile, its first checkpoint, its final outputs
+MILESTONES = ("meta.json", "checkpoints/ckpt_0000000003", "checkpoints/ckpt_0000000006")
+
+
+def test_suite_table1_interrupted_then_rerun_equals_uninterrupted(layout_smoke_run, tmp_path):
+    """Ctrl-C (SIGINT to the suite's process group) at a random point of ``suite table1``, then the same command:
+    table1 and the cell's outputs equal an uninterrupted run's (timings aside), no temporary is left and no
+    output under its final name is ever incomplete.
+
+    The uninterrupted reference is the smoke layout run (its config.json equals the cell's), tabulated by
+    the same command on a root that holds it: the suite reuses a finished run, so that is the table an
+    uninterrupted suite writes.
+    """
+    ref_root = tmp_path / "ref"
+    shutil.copytree(layout_smoke_run, ref_root / CELL)
+    ref = subprocess.run(_inferact(*SUITE, "--root", str(ref_root)), env=ENV, capture_output=True, text=True, timeout=600)
+    assert ref.returncode == 0 and f"already finished: {CELL.as_posix()}" in ref.stdout, ref.stdout + ref.stderr
+
+    rng = random.Random(int(os.environ.get("INFERACT_INTERRUPT_SEED", "11")))
+    milestone, delay = rng.choice(MILESTONES), rng.uniform(0.0, 0.25)
+    root = tmp_path / "run"
+    cmd = _inferact(*SUITE, "--root", str(root))
+    with OutputWatcher(root) as watcher:
+        proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                start_new_session=True)  # its own group: the Ctrl-C reaches the suite and its run
+        while not (root / CELL / milestone).exists():
+            assert proc.poll() is None, proc.stdout.read()
+            time.sleep(0.02)
+        time.sleep(delay)
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=120) == 130, f"the suite finished before the interrupt ({milestone} + {delay:.2f} s)"
+        assert not (root / "table1" / "results" / "table1.csv").exists()
+        _no_temporaries(root)
+        rerun = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=1200)
+        assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert not watcher.problems, watcher.problems
+    _no_temporaries(root)
+    for name in ("table1.csv", "table1.md", "table1.tex"):
+        assert (root / "table1" / "results" / name).read_bytes() == (ref_root / "table1" / "results" / name).read_bytes(), name
+    cell, want = root / CELL, ref_root / CELL
+    assert json.loads((cell / "config.json").read_text()) == json.loads((want / "config.json").read_text())
+    for name in ("summary.json", "generator.json"):
+        assert timeless(json.loads((cell / name).read_text())) == timeless(json.loads((want / name).read_text())), name
+    assert records(cell / "metrics.jsonl") == records(want / "metrics.jsonl")
+    segments = [s["status"] for s in json.loads((cell / "meta.json").read_text())["segments"]]
+    assert segments[0] == "interrupted" and segments[-1] == "finished", segments

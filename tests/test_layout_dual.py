@@ -8,23 +8,23 @@ import pytest
 from inferact.cli import main
 from inferact.harness.tensorboard_log import read_events
 from inferact.scene.layout_io import load_layout
+from run_outputs import LAYOUT_SMOKE_ARGS, TIMING_KEYS, OutputWatcher, csv_rows, no_temporaries, records, timeless
 
 OUTPUTS = ("generator.json", "layout.json", "pseudo_labels.csv", "metrics.jsonl", "learning_curve.csv", "summary.json",
            "config.json", "meta.json")
-ARGS = ["layout", "train", "--motion", "proc:sit:0.45", "--variant", "full", "--quiet", "--set", "eval.num_rollouts=2"]
+ARGS = list(LAYOUT_SMOKE_ARGS)
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("layout_run")
-    assert main(ARGS + ["--out", str(out)]) == 0
-    return out
+def run_dir(layout_smoke_run):
+    return layout_smoke_run
 
 
 def test_smoke_run_writes_every_output(run_dir):
     for name in OUTPUTS:
         assert (run_dir / name).is_file(), name
-    assert any((run_dir / "checkpoints").iterdir()) and any((run_dir / "layout_checkpoints").iterdir())
+    assert [p.name for p in (run_dir / "checkpoints").iterdir()] and not (run_dir / "layout_checkpoints").exists()
+    assert all((p / "layout.npz").is_file() for p in (run_dir / "checkpoints").iterdir())  # the generator's state inside
     dist = json.loads((run_dir / "generator.json").read_text())
     slot = dist["motions"][0]["slots"][0]
     probs = [o["probability"] for o in slot["objects"]]
@@ -79,12 +79,14 @@ def test_user_errors_are_one_line(tmp_path, capsys):
     assert "num_slots" in capsys.readouterr().err
 
 
-def test_interrupted_run_resumes_without_repeating_iterations(run_dir, tmp_path):
-    """SIGINT after the first checkpoint, then the same command: the run finishes where the uninterrupted one did.
+def test_interrupted_run_resumes_to_the_same_metrics(run_dir, tmp_path):
+    """SIGINT at a random point after the first checkpoint, then the same command: every output equals the
+    uninterrupted run's, record for record (timings aside), and no file under its final name is ever incomplete.
 
-    Not metric-identical: a resumed dual loop starts a fresh layout window (inferact/layout/dual.py), so only
-    the schedule (iterations, env steps), the outputs and the provenance are compared.
+    The checkpoint at iteration 3 holds a window that has just started (its layouts in the envs, its episodes
+    under way), so a resume that resampled the window or reset the envs would change every later record.
     """
+    import random
     import signal
     import subprocess
     import sys
@@ -92,22 +94,61 @@ def test_interrupted_run_resumes_without_repeating_iterations(run_dir, tmp_path)
 
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "inferact", *ARGS, "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    while not (out / "checkpoints").is_dir() or not any((out / "checkpoints").glob("ckpt_*")):
-        assert proc.poll() is None, proc.stderr.read()[-3000:]
-        time.sleep(0.02)
-    proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=600) == 130, "the run finished before the interrupt landed"
-    assert json.loads((out / "meta.json").read_text())["status"] == "interrupted" and not (out / "summary.json").exists()
-    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=3000)
-    assert done.returncode == 0, done.stderr[-3000:]
+    # a random point in the run's progress, not in wall time (machines differ): after 0-3 more records
+    # (iterations 4-5 of 6) and up to 0.1 s more
+    rng = random.Random(20240711)
+    more, delay = rng.randrange(4), rng.uniform(0.0, 0.1)
+
+    def lines() -> int:
+        return (out / "metrics.jsonl").read_text().count("\n")
+
+    with OutputWatcher(out) as watcher:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        while not (out / "checkpoints" / "ckpt_0000000003").is_dir():
+            assert proc.poll() is None, proc.stderr.read()[-3000:]
+            time.sleep(0.02)
+        target = lines() + more
+        while lines() < target and proc.poll() is None:
+            time.sleep(0.01)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=600) == 130, "the run finished before the interrupt landed"
+        assert json.loads((out / "meta.json").read_text())["status"] == "interrupted" and not (out / "summary.json").exists()
+        assert [p.name for p in (out / "checkpoints").iterdir()] == ["ckpt_0000000003"], "interrupted after the last checkpoint"
+        no_temporaries(out)
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=3000)
+        assert done.returncode == 0, done.stderr[-3000:]
+    assert not watcher.problems, watcher.problems
     assert [s["status"] for s in json.loads((out / "meta.json").read_text())["segments"]] == ["interrupted", "finished"]
-    for name in OUTPUTS:
-        assert (out / name).is_file(), name
-    train = [json.loads(line)["iteration"] for line in (out / "metrics.jsonl").read_text().splitlines() if '"train"' in line]
-    assert train == sorted(set(train)), "an iteration was logged twice"
-    want = [json.loads(line)["iteration"] for line in (run_dir / "metrics.jsonl").read_text().splitlines() if '"train"' in line]
-    assert train == want
-    a, b = (json.loads((d / "summary.json").read_text()) for d in (run_dir, out))
-    assert b["finished"] and a["env_steps"] == b["env_steps"] if "env_steps" in a else b["finished"]
+    no_temporaries(out)
+    assert records(out / "metrics.jsonl") == records(run_dir / "metrics.jsonl")
+    assert csv_rows(out / "learning_curve.csv") == csv_rows(run_dir / "learning_curve.csv")
+    for name in ("summary.json", "generator.json", "layout.json"):
+        assert timeless(json.loads((out / name).read_text())) == timeless(json.loads((run_dir / name).read_text())), name
+    assert (out / "pseudo_labels.csv").read_bytes() == (run_dir / "pseudo_labels.csv").read_bytes()
+
+    def scalars(folder):
+        events = read_events(folder / "tensorboard" / "events.out.tfevents.inferact")
+        return {tag: values for tag, values in events.items() if tag.split("/")[-1] not in TIMING_KEYS}
+
+    assert scalars(out) == scalars(run_dir)
+
+
+def test_checkpoint_without_the_generator_state_is_refused(run_dir, tmp_path, capsys):
+    """A run interrupted before checkpoints held the layout state (it was in layout_checkpoints/) cannot continue
+    identically: one-line error naming --force, before anything is written or compiled."""
+    import shutil
+
+    out = tmp_path / "old"
+    shutil.copytree(run_dir, out)
+    (out / "summary.json").unlink()  # an unfinished run
+    for folder in (out / "checkpoints").iterdir():  # what the checkpoints of that version held
+        (folder / "layout.npz").unlink()
+        manifest = json.loads((folder / "manifest.json").read_text())
+        del manifest["extras"]
+        (folder / "manifest.json").write_text(json.dumps(manifest))
+    meta = (out / "meta.json").read_text()
+    assert main(ARGS + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "holds no layout generator state" in err and "--force" in err and err.count("\n") == 1, err
+    assert (out / "meta.json").read_text() == meta

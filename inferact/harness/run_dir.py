@@ -190,15 +190,17 @@ def run_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device: 
 
     Yields a dict; whatever the block puts in it (wall time, outputs) is added to ``meta.json`` at the end.
     """
+    from inferact.harness.interrupts import is_interrupt
+
     begin_segment(run_dir, argv, device, **fields)
     extra: dict[str, Any] = {}
     try:
         yield extra
-    except KeyboardInterrupt:
-        end_segment(run_dir, "interrupted", **extra)
-        raise
-    except BaseException:
-        end_segment(run_dir, "failed", **extra)
+    except BaseException as exc:
+        interrupted = is_interrupt(exc)  # a Ctrl-C inside the native physics reaches here as XLA's runtime error
+        end_segment(run_dir, "interrupted" if interrupted else "failed", **extra)
+        if interrupted and not isinstance(exc, KeyboardInterrupt):
+            raise KeyboardInterrupt from exc
         raise
     end_segment(run_dir, "finished", **extra)
 

@@ -71,22 +71,28 @@ def write_events(run_dir: Path, records: list[dict], steps_per_iteration: int | 
     run_dir = Path(run_dir)
     final = run_dir / EVENTS_DIR
     tmp = run_dir / f".tmp_{EVENTS_DIR}_{os.getpid()}"
+    old = run_dir / f".tmp_old_{EVENTS_DIR}_{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
-    writer = SummaryWriter(logdir=str(tmp), flush_secs=3600)
-    for rec in records:
-        step = rec.get("env_steps")
-        if step is None:
-            step = int(rec.get("iteration", 0)) * (steps_per_iteration or 1)
-        walltime = rec.get("time")
-        for tag, value in record_scalars(rec).items():
-            writer.add_scalar(tag, value, global_step=int(step), walltime=walltime)
-    writer.close()
-    (written,) = list(tmp.glob("events.out.tfevents.*"))
-    written.rename(tmp / EVENTS_FILE)
-    old = run_dir / f".old_{EVENTS_DIR}_{os.getpid()}"
-    if final.exists():
-        final.rename(old)
-    tmp.rename(final)
+    try:
+        writer = SummaryWriter(logdir=str(tmp), flush_secs=3600)
+        for rec in records:
+            step = rec.get("env_steps")
+            if step is None:
+                step = int(rec.get("iteration", 0)) * (steps_per_iteration or 1)
+            walltime = rec.get("time")
+            for tag, value in record_scalars(rec).items():
+                writer.add_scalar(tag, value, global_step=int(step), walltime=walltime)
+        writer.close()
+        (written,) = list(tmp.glob("events.out.tfevents.*"))
+        written.rename(tmp / EVENTS_FILE)
+        if final.exists():
+            final.rename(old)
+        tmp.rename(final)
+    except BaseException:  # an interrupt: the previous events stay under the final name, no temporary is left
+        if old.exists() and not final.exists():
+            old.rename(final)
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     shutil.rmtree(old, ignore_errors=True)
     return final / EVENTS_FILE
 

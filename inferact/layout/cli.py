@@ -39,7 +39,7 @@ def cmd_train(args) -> int:
     from inferact.harness.atomic import atomic_write_json
     from inferact.harness.resume import FINISHED, RESUME, training_mode
     from inferact.harness.run_dir import run_path, run_segment
-    from inferact.layout.dual import config_to_dict, setup, train_layout
+    from inferact.layout.dual import check_resumable, config_to_dict, setup, train_layout
     from inferact.rl.track_cli import _identity, physics_meta
 
     cfg = build_config(args)
@@ -55,6 +55,8 @@ def cmd_train(args) -> int:
         print(f"already finished: {out / 'summary.json'}")
         return 0
     resume = mode == RESUME
+    if resume:
+        check_resumable(out)  # a checkpoint without the generator's state: refused before anything is written
     warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
     atomic_write_json(out / "config.json", config_dict)
     print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "

@@ -13,9 +13,12 @@ Per controller iteration (``inferact.rl.ppo.train`` with two hooks):
   into the envs with a reset at a random frame of the env's clip (env i holds clip i mod M).
 
 The reset at a window's start keeps the previous layout's mid-episode state from being scored
-against the new one. The first iteration of a run (and of a resumed run) only starts the first
-window: its rollout ran on the envs' initial, empty layouts. The generator's state
-(:class:`LayoutState`) is checkpointed at the controller's checkpoint iterations and at the end.
+against the new one. The first iteration of a run only starts the first window: its rollout ran
+on the envs' initial, empty layouts. The generator's state (:class:`LayoutState`) is stored inside
+every controller checkpoint (one folder, one rename: ``checkpoint.save_checkpoint``'s extras), with
+the env state holding the window's layouts and in-flight episodes, so a resumed run continues the
+same window and its metrics equal an uninterrupted run's at every iteration. Checkpoints written
+before that (the state was in ``layout_checkpoints/``) are refused with a one-line error.
 """
 
 from __future__ import annotations
@@ -344,20 +347,16 @@ class DualLoop:
 
 # ---- the run -------------------------------------------------------------------------------------
 
-def layout_checkpoint_dir(run_dir: Path) -> Path:
-    return run_dir / "layout_checkpoints"
+CHECKPOINT_EXTRA = "layout"
+"""Name of the :class:`LayoutState` inside a controller checkpoint folder."""
 
 
-def load_layout_state(run_dir: Path, template: LayoutState) -> LayoutState | None:
-    """The generator state saved with the controller's latest checkpoint (or the newest one before it)."""
-    controller = ckpt.latest_checkpoint(run_dir / "checkpoints")
-    if controller is None:
-        return None
-    step = int(controller.name.split("_")[1])
-    found = [p for p in ckpt.list_checkpoints(layout_checkpoint_dir(run_dir)) if int(p.name.split("_")[1]) <= step]
-    if not found:
-        return None
-    return ckpt.load_checkpoint(found[-1], template)
+def check_resumable(run_dir: Path) -> None:
+    """One-line error if the run's latest checkpoint holds no generator state (written before it was stored there)."""
+    latest = ckpt.latest_checkpoint(run_dir / "checkpoints")
+    if latest is not None and CHECKPOINT_EXTRA not in ckpt.checkpoint_extras(latest):
+        raise InferactError(f"{latest} holds no layout generator state (it predates checkpoints that do), so the run "
+                            f"cannot continue where it stopped; pass --force to start {run_dir} afresh")
 
 
 def _append_jsonl(path: Path, record: dict) -> None:
@@ -382,6 +381,8 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     from inferact.rl.ppo import train
 
     cfg = st.config
+    if resume:
+        check_resumable(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     metrics_path = run_dir / "metrics.jsonl"
     state_path = run_dir / "train_state.json"
@@ -403,19 +404,13 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
     evaluator = outputs.layout_evaluator(st, networks)  # curve points and the final summary share one program
     every = curve_interval(cfg)
-    if resume:
-        loaded = load_layout_state(run_dir, S)
-        if loaded is not None:
-            # a resumed run starts a fresh window: the envs' restored layouts may predate the saved window
-            S = loaded.replace(started=jnp.zeros((), jnp.int32))
-    box = {"S": S, "last_fv": {}}
+    latest = ckpt.latest_checkpoint(run_dir / "checkpoints") if resume else None
+    if latest is not None:  # the checkpoint train() continues from: the same window, mid-episode envs included
+        S = ckpt.load_checkpoint(latest, S, extra=CHECKPOINT_EXTRA)
+    box = {"S": S}
     names = st.names
     start = time.perf_counter()
     bar = tqdm(total=cfg.ppo.num_iterations, desc=f"layout:{cfg.variant}", unit="it", disable=not progress, dynamic_ncols=True)
-    ckpt_dir = layout_checkpoint_dir(run_dir)
-
-    def save_state(S: LayoutState, step: int) -> None:
-        ckpt.save_checkpoint(ckpt_dir, S.replace(step=jnp.asarray(step, jnp.int32)), cfg.ppo, keep=cfg.ppo.keep_checkpoints)
 
     def hook(ts, extras, metrics):
         S = box["S"]
@@ -425,7 +420,6 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
         if step % cfg.frame_value_interval == 0:
             S, fv_stats = loop.train_frame_value(S)
             if fv_stats:
-                box["last_fv"] = fv_stats
                 _append_jsonl(metrics_path, {"kind": "frame_value", "iteration": step, **fv_stats})
         if int(S.started) and int(S.window_steps) >= cfg.hold_steps:
             S, record = loop.finish_window(S)
@@ -444,8 +438,6 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
             _append_jsonl(metrics_path, {**outputs.curve_point(S, st, evaluator, ts.model_params, step),
                                          "env_steps": step * cfg.ppo.batch_size,
                                          "train_seconds": prior_time["train_seconds"] + time.perf_counter() - start})
-        if step % cfg.ppo.checkpoint_interval == 0:
-            save_state(S, step)
         box["S"] = S
         return ts
 
@@ -456,10 +448,10 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
         bar.refresh()
 
     result = train(env, cfg.ppo, progress_fn=progress_fn, checkpoint_dir=run_dir / "checkpoints", resume=resume,
-                   rollout_extras_fn=make_extras_fn(cfg, st.row_starts), iteration_hook=hook)
+                   rollout_extras_fn=make_extras_fn(cfg, st.row_starts), iteration_hook=hook,
+                   checkpoint_extras_fn=lambda ts: {CHECKPOINT_EXTRA: box["S"].replace(step=ts.step)})
     bar.close()
     iteration = int(jax.device_get(result.train_state.step))
-    save_state(box["S"], iteration)
     train_seconds = prior_time["train_seconds"] + time.perf_counter() - start
     atomic_write_json(state_path, {"train_seconds": train_seconds, "iteration": iteration})
     return outputs.write_outputs(st, run_dir, box["S"], result.networks, result.params, iteration, train_seconds,

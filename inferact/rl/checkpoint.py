@@ -8,6 +8,10 @@ under a temporary name and renamed, so a crash never leaves a half checkpoint
 as the latest. Loading fills a template train state of the same structure (the
 freshly initialised one), which keeps the code independent of the env's state
 type; if the env state was not saved the template's (freshly reset) one is kept.
+A checkpoint may also hold named ``extras``: other pytrees that must be restored together with
+the train state (the layout generator's state), each as ``<name>.npz`` in the same folder, so
+one rename makes them all appear at once. Old folders are removed by renaming them away first,
+so a checkpoint under its final name is never half deleted either.
 Checkpoints written before the observation normaliser became brax's running
 statistics (leaves ``count``/``mean``/``m2``) are converted on load.
 Not brax.io.model: that pickles the params alone, with no shape check and no env state.
@@ -64,16 +68,12 @@ def latest_checkpoint(directory: str | Path) -> Path | None:
     return found[-1] if found else None
 
 
-def save_checkpoint(directory: str | Path, train_state: Any, config: PPOConfig, keep: int = 3,
-                    include_env_state: bool = True, extra_meta: dict | None = None) -> Path:
-    """Write ``train_state`` as ``directory/ckpt_<step>`` and keep only the latest ``keep``."""
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    step = int(jax.device_get(train_state.step))
-    named, _ = _flatten(train_state)
+def _to_arrays(tree: Any, skip_prefix: str | None = None) -> tuple[dict[str, np.ndarray], list[dict]]:
+    """Every leaf of ``tree`` as a host array (PRNG keys as their key data) and its manifest entry."""
+    named, _ = _flatten(tree)
     arrays, manifest = {}, []
     for i, (key, leaf) in enumerate(named):
-        if not include_env_state and key.startswith(_ENV_PREFIX):
+        if skip_prefix is not None and key.startswith(skip_prefix):
             continue
         is_key = _is_key(leaf)
         value = np.asarray(jax.device_get(jax.random.key_data(leaf) if is_key else leaf))
@@ -81,22 +81,59 @@ def save_checkpoint(directory: str | Path, train_state: Any, config: PPOConfig, 
         arrays[name] = value
         manifest.append({"key": key, "name": name, "shape": list(value.shape), "dtype": str(value.dtype),
                          "prng_key": bool(is_key)})
+    return arrays, manifest
+
+
+def _remove(path: Path) -> None:
+    """Delete a checkpoint folder: renamed to a hidden temporary name first, so no reader sees it half gone."""
+    doomed = path.with_name(f".tmp_del_{path.name}_{os.getpid()}")
+    os.replace(path, doomed)
+    shutil.rmtree(doomed, ignore_errors=True)
+
+
+def save_checkpoint(directory: str | Path, train_state: Any, config: PPOConfig, keep: int = 3,
+                    include_env_state: bool = True, extra_meta: dict | None = None,
+                    extras: dict[str, Any] | None = None) -> Path:
+    """Write ``train_state`` (and each of ``extras``, by name) as ``directory/ckpt_<step>``; keep only the latest ``keep``."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    step = int(jax.device_get(train_state.step))
+    arrays, manifest = _to_arrays(train_state, None if include_env_state else _ENV_PREFIX)
     final = directory / f"ckpt_{step:010d}"
     tmp = directory / f".tmp_ckpt_{step:010d}_{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    np.savez(tmp / "state.npz", **arrays)
-    meta = {"format": FORMAT, "step": step, "env_steps": step * config.batch_size,
-            "env_state_saved": bool(include_env_state), "saved_at": time.time(),
-            "jax_version": jax.__version__, "leaves": manifest, **(extra_meta or {})}
-    (tmp / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
-    (tmp / "manifest.json").write_text(json.dumps(meta, indent=1))
-    if final.exists():
-        shutil.rmtree(final)
-    os.replace(tmp, final)
+    try:
+        tmp.mkdir()
+        np.savez(tmp / "state.npz", **arrays)
+        stored_extras = {}
+        for name, tree in (extras or {}).items():
+            if not re.fullmatch(r"[a-z][a-z0-9_]*", name) or name == "state":
+                raise ValueError(f"checkpoint extra name {name!r} must be lower-case letters, digits, '_' (not 'state')")
+            extra_arrays, stored_extras[name] = _to_arrays(tree)
+            np.savez(tmp / f"{name}.npz", **extra_arrays)
+        meta = {"format": FORMAT, "step": step, "env_steps": step * config.batch_size,
+                "env_state_saved": bool(include_env_state), "saved_at": time.time(),
+                "jax_version": jax.__version__, "leaves": manifest, "extras": stored_extras, **(extra_meta or {})}
+        (tmp / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+        (tmp / "manifest.json").write_text(json.dumps(meta, indent=1))
+        if final.exists():
+            _remove(final)
+        os.replace(tmp, final)
+    except BaseException:  # an interrupt mid-write leaves no temporary folder behind
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     for old in list_checkpoints(directory)[:-max(1, keep)]:
-        shutil.rmtree(old, ignore_errors=True)
+        _remove(old)
     return final
+
+
+def checkpoint_extras(path: str | Path) -> tuple[str, ...]:
+    """Names of the extra pytrees a checkpoint holds (none for checkpoints written before extras existed)."""
+    try:
+        meta = json.loads((Path(path) / "manifest.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
+    return tuple(meta.get("extras", {}))
 
 
 def verify_checkpoint(path: str | Path) -> Path:
@@ -104,9 +141,10 @@ def verify_checkpoint(path: str | Path) -> Path:
     path = Path(path)
     try:
         meta = json.loads((path / "manifest.json").read_text())
-        with np.load(path / "state.npz", allow_pickle=False) as stored:
-            for entry in meta["leaves"]:
-                stored[entry["name"]]
+        for file, leaves in (("state", meta["leaves"]), *meta.get("extras", {}).items()):
+            with np.load(path / f"{file}.npz", allow_pickle=False) as stored:
+                for entry in leaves:
+                    stored[entry["name"]]
     except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
         raise InferactError(f"cannot read checkpoint {path} ({type(exc).__name__}: {exc}); it is damaged, delete it or "
                             "resume from another one") from None
@@ -142,16 +180,21 @@ def _convert_legacy_normalizer(entries: dict, stored: Any, wanted: set[str]) -> 
     return out
 
 
-def load_checkpoint(path: str | Path, template: Any) -> Any:
-    """A train state shaped like ``template`` with the leaves stored at ``path``.
+def load_checkpoint(path: str | Path, template: Any, extra: str | None = None) -> Any:
+    """A train state shaped like ``template`` with the leaves stored at ``path`` (``extra``: that named extra instead).
 
     Raises :class:`InferactError` if the stored structure, shapes or dtypes differ
-    (e.g. the network or num_envs changed since the checkpoint was written).
+    (e.g. the network or num_envs changed since the checkpoint was written), or if the
+    checkpoint holds no ``extra`` of that name.
     """
     path = Path(path)
+    if extra is not None and extra not in checkpoint_extras(path):
+        raise InferactError(f"checkpoint {path} holds no {extra} state; it was written by an older inferact or another command")
     try:
         meta = json.loads((path / "manifest.json").read_text())
-        stored = np.load(path / "state.npz", allow_pickle=False)
+        if extra is not None:
+            meta = {**meta, "leaves": meta["extras"][extra], "env_state_saved": True}
+        stored = np.load(path / f"{extra or 'state'}.npz", allow_pickle=False)
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:  # e.g. a truncated state.npz
         raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
     try:

@@ -349,7 +349,8 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
           checkpoint_dir: str | Path | None = None, resume: bool = False,
           policy_params_fn: Callable[[int, ModelParams], None] | None = None,
           rollout_extras_fn: Callable[[Rollout], Any] | None = None,
-          iteration_hook: Callable[[TrainState, Any, dict], TrainState] | None = None) -> TrainResult:
+          iteration_hook: Callable[[TrainState, Any, dict], TrainState] | None = None,
+          checkpoint_extras_fn: Callable[[TrainState], dict[str, Any]] | None = None) -> TrainResult:
     """Train until ``config.num_iterations`` iterations are done (or ``max_train_seconds``).
 
     ``progress_fn(env_steps, metrics)`` is called every ``log_interval`` iterations with
@@ -357,6 +358,9 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
     metrics (rollout/*, env/*, loss/*, stats/*) and episode/* (over finished episodes).
     ``policy_params_fn(env_steps, model_params)`` is called at the same times.
     With ``resume`` the latest checkpoint in ``checkpoint_dir`` (if any) is continued.
+    ``checkpoint_extras_fn(train_state) -> {name: pytree}`` is stored in every checkpoint beside the
+    train state (after the hook of that iteration), so state kept outside it resumes from the same
+    iteration; load it with ``checkpoint.load_checkpoint(path, template, extra=name)``.
     """
     check_env(env, config)
     networks = make_ppo_networks(config.network, env.observation_size, env.action_size, config.obs_clip)
@@ -403,7 +407,8 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
             window, window_start, window_iters = [], time.perf_counter(), 0
         if checkpoint_dir is not None and (iteration % config.checkpoint_interval == 0 or last):
             ckpt.save_checkpoint(checkpoint_dir, ts, config, keep=config.keep_checkpoints,
-                                 include_env_state=config.checkpoint_env_state)
+                                 include_env_state=config.checkpoint_env_state,
+                                 extras=checkpoint_extras_fn(ts) if checkpoint_extras_fn is not None else None)
         if out_of_time:
             break
     result.train_state = ts

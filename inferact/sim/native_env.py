@@ -21,6 +21,7 @@ import numpy as np
 from flax import struct
 
 from inferact.character import skeleton as sk
+from inferact.harness.interrupts import host_callback
 from inferact.sim.config import EnvConfig, available_threads
 from inferact.sim.env import TrackingEnvBase
 from inferact.sim.native_physics import NativePhysics
@@ -60,6 +61,8 @@ class NativeTrackingEnv(TrackingEnvBase):
         old.close()
 
     # ---- host callbacks (numpy in, numpy out; pure in their inputs) ------------------------------
+    # A Ctrl-C during one reaches XLA as a runtime error; host_callback marks it as the interrupt it is.
+    @host_callback
     def _host_step(self, qpos, qvel, target, mocap_pos, mocap_quat, ids):
         q, lead = _flat(qpos, 1)
         n, L = q.shape[0], self.config.num_slots
@@ -72,6 +75,7 @@ class NativeTrackingEnv(TrackingEnvBase):
                 body.astype(np.float32).reshape(lead + body.shape[1:]),
                 touched.reshape(lead))
 
+    @host_callback
     def _host_kinematics(self, qpos, mask):
         q, lead = _flat(qpos, 1)
         body = self.physics.kinematics(q.astype(np.float64), np.asarray(mask).reshape(-1))
