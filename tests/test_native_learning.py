@@ -4,8 +4,9 @@ The clip is a 2 s stand (the procedural sit's first pose, held) on flat ground. 
 policy starts at that pose (the tracker's pose bias) and sways off it; PPO on the native backend
 must lift the evaluated tracking score (the deterministic evaluation used everywhere: perturbed
 rollouts from the first frame, r_t = 0 after an early termination) clearly above the untrained
-policy's. Measured on the 2-core machine (150 iterations of 64 x 16 steps, loaded by other jobs):
-untrained 0.663, trained 0.67-0.77 over the last five evaluations, success 0.5-1.0.
+policy's. Measured on the 2-core machine (200 iterations of 64 x 16 steps): untrained 0.663, trained
+0.67-0.77 with episodes ending at 0.5 m; with the 0.3 m default, untrained 0.599, trained 0.782
+(success 1.00) in 0.9 min of training.
 """
 
 import dataclasses
