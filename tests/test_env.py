@@ -26,6 +26,8 @@ SEAT_TOP = 0.405
 FACING_X = -np.pi / 2  # the object's front (+y) turned to face +x, where the humanoid looks
 CONFIG = EnvConfig(
     episode_length=12,  # > the 10 steps of the backends' agreement test: one uninterrupted episode
+    # the held pose falls behind the seated clip by more than the 0.3 m default within those 10 steps
+    termination_distance=0.5,
     # no box-box pairs (feet) in the test model: they are the slowest collision function to compile on CPU
     object_contact_geoms=("pelvis", "upper_waist", "torso", "right_thigh", "left_thigh", "right_shin", "left_shin"),
 )
