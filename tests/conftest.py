@@ -9,6 +9,13 @@ os.environ.setdefault("JAX_PLATFORMS", "cpu")
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(ROOT / ".cache" / "jax"))
 
+import signal  # noqa: E402
+
+# A test run started in the background (`make test &`, nohup) inherits SIGINT ignored, and so would every
+# command the interrupt tests start; Python's own handler (what a foreground run has) makes SIGINT arrive
+# as KeyboardInterrupt here and, reset to the default on exec, in the children too.
+signal.signal(signal.SIGINT, signal.default_int_handler)
+
 import jax  # noqa: E402
 import pytest  # noqa: E402
 
