@@ -2,7 +2,9 @@
 
 The rerun's outputs equal an uninterrupted run's (byte for byte for media; record for record,
 timings aside, for summaries), no file under its final name is ever incomplete, and meta.json
-records the interrupted segment. Inputs are tiny so each test takes seconds of work.
+records the interrupted segment. Inputs are tiny so each test takes seconds of work, except the
+Table 1 one: a smoke layout run interrupted and finished (about a minute and a half on 2 cores), its
+reference the smoke layout run the layout tests share.
 """
 
 from __future__ import annotations
@@ -164,9 +166,9 @@ def test_interrupt_inside_the_native_physics_is_an_interrupt(tmp_path):
     @host_callback
     def physics(x):
         started.set()
-        deadline = time.perf_counter() + 10.0
-        while time.perf_counter() < deadline:  # Python bytecode: the signal handler runs in here
-            pass
+        deadline = time.perf_counter() + 120.0
+        while time.perf_counter() < deadline:  # Python runs the SIGINT handler between these sleeps: it raises in here
+            time.sleep(0.01)
         return np.asarray(x)
 
     step = jax.jit(lambda x: jax.pure_callback(physics, jax.ShapeDtypeStruct(x.shape, x.dtype), x))
