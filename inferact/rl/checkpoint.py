@@ -127,13 +127,16 @@ def save_checkpoint(directory: str | Path, train_state: Any, config: PPOConfig, 
     return final
 
 
-def checkpoint_extras(path: str | Path) -> tuple[str, ...]:
-    """Names of the extra pytrees a checkpoint holds (none for checkpoints written before extras existed)."""
+def _read_manifest(path: Path) -> dict:
     try:
-        meta = json.loads((Path(path) / "manifest.json").read_text())
+        return json.loads((path / "manifest.json").read_text())
     except (OSError, ValueError) as exc:
         raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
-    return tuple(meta.get("extras", {}))
+
+
+def checkpoint_extras(path: str | Path) -> tuple[str, ...]:
+    """Names of the extra pytrees a checkpoint holds (none for checkpoints written before extras existed)."""
+    return tuple(_read_manifest(Path(path)).get("extras", {}))
 
 
 def verify_checkpoint(path: str | Path) -> Path:
@@ -183,12 +186,14 @@ def _convert_legacy_normalizer(entries: dict, stored: Any, wanted: set[str]) -> 
 def _open_checkpoint(path: Path, extra: str | None = None) -> tuple[dict, Any]:
     """(manifest, open .npz) of a checkpoint folder: the train state, or the named extra's leaves; a missing or
     truncated file is a one-line error."""
+    meta = _read_manifest(path)
+    if extra is not None:
+        if extra not in meta.get("extras", {}):
+            raise InferactError(f"checkpoint {path} holds no {extra} state; it was written by an older inferact or another command")
+        meta = {**meta, "leaves": meta["extras"][extra], "env_state_saved": True}
     try:
-        meta = json.loads((path / "manifest.json").read_text())
-        if extra is not None:
-            meta = {**meta, "leaves": meta["extras"][extra], "env_state_saved": True}
         return meta, np.load(path / f"{extra or 'state'}.npz", allow_pickle=False)
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:  # e.g. a truncated state.npz
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:  # e.g. a truncated state.npz
         raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
 
 
@@ -200,8 +205,6 @@ def load_checkpoint(path: str | Path, template: Any, extra: str | None = None) -
     checkpoint holds no ``extra`` of that name.
     """
     path = Path(path)
-    if extra is not None and extra not in checkpoint_extras(path):
-        raise InferactError(f"checkpoint {path} holds no {extra} state; it was written by an older inferact or another command")
     meta, stored = _open_checkpoint(path, extra)
     try:
         return _fill_template(path, meta, stored, template)
