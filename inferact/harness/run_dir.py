@@ -12,8 +12,10 @@ import contextlib
 import dataclasses
 import datetime as _dt
 import json
+import os
 import platform
 import re
+import socket
 import subprocess
 import sys
 from importlib import metadata
@@ -22,6 +24,10 @@ from typing import Any, Iterator, Sequence
 
 from inferact.errors import InferactError
 
+NODE_ENV = "INFERACT_NODE"
+"""Set by an executor that places runs on machines (the Ray executor: the Ray node id); recorded per segment."""
+WORKER_PID_ENV = "INFERACT_WORKER_PID"
+"""Set by the Ray executor: the pid of the Ray worker that started this run (its death ends the run)."""
 PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "brax", "flax", "optax", "rerun-sdk", "numpy")
 _SAFE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -125,7 +131,8 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
     The first invocation writes the top-level provenance (``argv``, ``git``, versions,
     ``device``, ``start_time``), which keeps describing the first segment; every invocation
     (first run and each resume) appends to ``segments`` one ``{start, end, command, commit,
-    dirty, status}``. The top-level ``status`` and ``end_time`` follow the latest segment.
+    dirty, status, pid, host}`` (plus ``node`` and ``worker_pid`` under the Ray executor: where the
+    segment ran, and the process whose death a retry recovers from). The top-level ``status`` and ``end_time`` follow the latest segment.
     ``device`` defaults to JAX's first device (importing JAX); runs that never use JAX
     (kinematic previews) say so instead of paying for the import. ``extra`` fields (e.g. the
     physics backend) are recorded top-level as given.
@@ -135,7 +142,10 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
     git = git_state()
     meta = read_meta(run_dir)
     segment = {"start": _now(), "end": None, "command": command, "commit": git["commit"], "dirty": git["dirty"],
-               "status": "running"}
+               "status": "running", "pid": os.getpid(), "host": socket.gethostname()}
+    for key, env in (("node", NODE_ENV), ("worker_pid", WORKER_PID_ENV)):
+        if os.environ.get(env):
+            segment[key] = int(os.environ[env]) if key == "worker_pid" else os.environ[env]
     if not meta:
         meta = {
             "argv": command,
