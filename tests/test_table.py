@@ -104,3 +104,36 @@ def test_summon_capsule_row_and_placement_errors(tmp_path):
     rows = aggregate(records, [("summon", "SUMMON"), SUMMON_CAPSULES])
     text = format_markdown(rows, aggregate(records, [("summon", "SUMMON"), SUMMON_CAPSULES], per_motion=True), "t")
     assert "Placement error (m)" in text and "| 0.30 |" in text and "capsule-surface score" in text
+
+
+def test_failed_runs_are_in_the_table_not_dropped(tmp_path):
+    from inferact.harness.suites import expand_suite
+    from inferact.harness.table import collect_records
+
+    cells = expand_suite("table1", "smoke", root=tmp_path, program=("inferact",))
+    by = {c.method.name: c for c in cells}
+    by["inferact"].run_dir.mkdir(parents=True)
+    by["inferact"].summary_path.write_text(json.dumps({"tracking_score": 0.4, "success": 1.0}))
+    records, missing = collect_records(cells)
+    assert [c.method.name for c in missing] == ["summon", "summon_physics", "inferact_posa"]
+    md, table, tex = write_table(records, METHODS[:1] + [("summon_capsules", "capsules")] + METHODS[1:], tmp_path / "out",
+                                 paper={}, failed=missing)
+    rows = {r["method"]: r for r in csv.DictReader(io.StringIO(table.read_text()))}
+    # every method is a row: the failed ones with no numbers and their failures counted, the finished one as before
+    assert list(rows) == ["summon", "summon_capsules", "summon_physics", "inferact_posa", "inferact"]
+    assert rows["inferact_posa"]["n_runs"] == "0" and rows["inferact_posa"]["n_failed"] == "1" and rows["inferact_posa"]["success_rate"] == ""
+    assert rows["inferact"]["n_failed"] == "0" and rows["inferact"]["tracking_score"] == "0.4000"
+    text = md.read_text()
+    assert "| Ours w/ POSA | — | — | — | — | 0 + 1 failed |" in text and "## Failed runs" in text
+    assert f"- `{by['summon_physics'].name}`" in text and "0 + 1 failed" in tex.read_text()
+    with pytest.raises(InferactError, match="no finished runs"):
+        write_table([], METHODS, tmp_path / "none", failed=[])
+
+
+def test_a_failed_ablation_run_is_named_in_its_variants_label(tmp_path):
+    from inferact.harness.curves import variant_curves
+    from inferact.harness.suites import expand_suite
+
+    cells = expand_suite("ablation", "smoke", root=tmp_path, program=("inferact",))
+    curves = variant_curves(cells, failed=[cells[0]])
+    assert curves["full"][0] == "full (1 run failed)" and curves["plain_rl"][0] == "plain RL"

@@ -51,15 +51,22 @@ def combine(curves: Sequence[dict[int, float]]) -> list[dict]:
     return out
 
 
-def variant_curves(cells) -> dict[str, tuple[str, list[dict]]]:
-    """Method name -> (label, combined curve) over the cells' run folders (methods in cell order)."""
+def variant_curves(cells, failed=()) -> dict[str, tuple[str, list[dict]]]:
+    """Method name -> (label, combined curve) over the cells' run folders (methods in cell order).
+
+    ``failed``: cells whose run failed; their variant's label says how many (e.g. ``full (1 run failed)``),
+    so a curve made of fewer runs than the suite has is never taken for a whole one."""
     groups: dict[str, tuple[str, list]] = {}
     for cell in cells:
         label, runs = groups.setdefault(cell.method.name, (cell.method.label, []))
         curve = run_curve(cell.run_dir)
         if curve:
             runs.append(curve)
-    return {name: (label, combine(runs)) for name, (label, runs) in groups.items()}
+    lost: dict[str, int] = {}
+    for cell in failed:
+        lost[cell.method.name] = lost.get(cell.method.name, 0) + 1
+    return {name: (label + (f" ({lost[name]} run{'s' if lost[name] > 1 else ''} failed)" if name in lost else ""), combine(runs))
+            for name, (label, runs) in groups.items()}
 
 
 def format_csv(curves: dict[str, tuple[str, list[dict]]]) -> str:

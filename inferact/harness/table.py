@@ -3,7 +3,8 @@
 One record per run (method, motion, seed, tracking score, success) is read from the run's
 summary; rows aggregate them as mean ± std (population std, over seeds and motions together),
 a second table per motion. Kinematic SUMMON has no tracking score and its success is its
-non-collision score >= 0.85 (as its ``summon.json`` reports it).
+non-collision score >= 0.85 (as its ``summon.json`` reports it). A cell whose run failed (no summary
+after the suite ran it) is counted in its row's ``n_failed`` and named under the table, never dropped.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from inferact.harness.atomic import atomic_write_text
 DASH = "—"
 PAPER_TABLE = Path(__file__).resolve().parents[2] / "paper" / "table1.json"
 CSV_COLUMNS = ("method", "label", "tracking_score", "tracking_score_std", "success_rate", "success_rate_std",
-               "paper_tracking_score", "paper_success_rate", "n_runs")
+               "paper_tracking_score", "paper_success_rate", "n_runs", "n_failed")
 
 
 @dataclass(frozen=True)
@@ -49,12 +50,15 @@ class Row:
     motion: str | None
     tracking_score: float | None
     tracking_score_std: float | None
-    success_rate: float
-    success_rate_std: float
+    success_rate: float | None
+    """None only in a row whose every run failed."""
+    success_rate_std: float | None
     n_runs: int
     paper_tracking_score: float | None = None
     paper_success_rate: float | None = None
     placement_error: float | None = None
+    n_failed: int = 0
+    """Cells of the row whose run failed (no summary): not in the means, shown beside ``n_runs``."""
 
 
 SUMMON_CAPSULES = ("summon_capsules", "SUMMON, capsule-surface score (before issue 14)")
@@ -78,13 +82,14 @@ def record_from_summary(method: str, kind: str, motion: str, seed: int, summary:
     return RunRecord(method, motion, seed, float(summary["tracking_score"]), float(summary["success"]))
 
 
-def collect_records(cells) -> tuple[list[RunRecord], list[str]]:
-    """Records of every suite cell with a summary, and the names of the cells without one. A kinematic SUMMON
-    cell also gives a :data:`SUMMON_CAPSULES` record (its old, capsule-surface score) when it has one."""
+def collect_records(cells) -> tuple[list, list]:
+    """Records of every suite cell with a summary, and the cells without one (after a suite ran them: failed).
+    A kinematic SUMMON cell also gives a :data:`SUMMON_CAPSULES` record (its old, capsule-surface score) when it
+    has one."""
     records, missing = [], []
     for cell in cells:
         if not cell.summary_path.is_file():
-            missing.append(cell.name)
+            missing.append(cell)
             continue
         summary = json.loads(cell.summary_path.read_text())
         records.append(record_from_summary(cell.method.name, cell.method.kind, cell.motion.name, cell.seed, summary))
@@ -107,24 +112,45 @@ def _stats(values: Sequence[float | None]) -> tuple[float | None, float | None]:
     return float(np.mean(vals)), float(np.std(vals))
 
 
+def failed_keys(cells) -> list[tuple[str, str, int]]:
+    """(method, motion, seed) of failed cells; a failed kinematic SUMMON cell fails its capsule-surface row too."""
+    keys = []
+    for c in cells:
+        keys.append((c.method.name, c.motion.name, c.seed))
+        if c.method.kind == "summon":
+            keys.append((SUMMON_CAPSULES[0], c.motion.name, c.seed))
+    return keys
+
+
 def aggregate(records: Iterable[RunRecord], methods: Sequence[tuple[str, str]], paper: dict[str, dict] | None = None,
-              per_motion: bool = False) -> list[Row]:
-    """Rows in ``methods`` order ((name, label) pairs); per motion too when asked (motions in first-seen order)."""
+              per_motion: bool = False, failed: Sequence[tuple[str, str, int]] = ()) -> list[Row]:
+    """Rows in ``methods`` order ((name, label) pairs); per motion too when asked (motions in first-seen order).
+
+    ``failed``: (method, motion, seed) of cells whose run failed; each is counted in its row's ``n_failed``, and a
+    method with failures only still gets a row (no numbers)."""
     records = list(records)
     paper = paper or {}
     rows = []
     for name, label in methods:
         mine = [r for r in records if r.method == name]
-        groups = [(None, mine)] if not per_motion else [(m, [r for r in mine if r.motion == m]) for m in dict.fromkeys(r.motion for r in mine)]
-        for motion, group in groups:
-            if not group:
+        lost = [k for k in failed if k[0] == name]
+        motions = dict.fromkeys([r.motion for r in mine] + [k[1] for k in lost])
+        groups = [(None, mine, lost)] if not per_motion else [
+            (m, [r for r in mine if r.motion == m], [k for k in lost if k[1] == m]) for m in motions]
+        for motion, group, group_lost in groups:
+            if not group and not group_lost:
                 continue
             t, t_std = _stats([r.tracking_score for r in group])
             s, s_std = _stats([r.success for r in group])
             p = paper.get(name, {})
             rows.append(Row(name, label, motion, t, t_std, s, s_std, len(group),
-                            p.get("tracking_score"), p.get("success_rate"), _mean_or_none(r.placement_error for r in group)))
+                            p.get("tracking_score"), p.get("success_rate"), _mean_or_none(r.placement_error for r in group),
+                            n_failed=len(group_lost)))
     return rows
+
+
+def _runs(row: Row) -> str:
+    return f"{row.n_runs}" if not row.n_failed else f"{row.n_runs} + {row.n_failed} failed"
 
 
 def _pm(mean: float | None, std: float | None, sep: str = " ± ") -> str:
@@ -135,7 +161,7 @@ def _num(value: float | None) -> str:
     return DASH if value is None else f"{value:.2f}"
 
 
-def format_markdown(rows: Sequence[Row], motion_rows: Sequence[Row], title: str) -> str:
+def format_markdown(rows: Sequence[Row], motion_rows: Sequence[Row], title: str, failed_names: Sequence[str] = ()) -> str:
     errors = any(r.placement_error is not None for r in rows)  # ground truth known (procedural motions)
     err_head, err_rule = (" Placement error (m) |", "---|") if errors else ("", "")
 
@@ -151,12 +177,15 @@ def format_markdown(rows: Sequence[Row], motion_rows: Sequence[Row], title: str)
              "|---|---|---|---|---|" + err_rule + "---|"]
     for r in rows:
         lines.append(f"| {r.label} | {_pm(r.tracking_score, r.tracking_score_std)} | {_pm(r.success_rate, r.success_rate_std)} | "
-                     f"{_num(r.paper_tracking_score)} | {_num(r.paper_success_rate)} |{err(r)} {r.n_runs} |")
+                     f"{_num(r.paper_tracking_score)} | {_num(r.paper_success_rate)} |{err(r)} {_runs(r)} |")
     lines += ["", "## Per motion", "", "| Method | Motion | Tracking score | Success rate |" + err_head + " Runs |",
               "|---|---|---|---|" + err_rule + "---|"]
     for r in motion_rows:
         lines.append(f"| {r.label} | {r.motion} | {_pm(r.tracking_score, r.tracking_score_std)} | "
-                     f"{_pm(r.success_rate, r.success_rate_std)} |{err(r)} {r.n_runs} |")
+                     f"{_pm(r.success_rate, r.success_rate_std)} |{err(r)} {_runs(r)} |")
+    if failed_names:
+        lines += ["", "## Failed runs", "", "No summary after the suite ran them (see each folder's `run.log`); they are "
+                  "counted as failed above, not in the means:", ""] + [f"- `{n}`" for n in failed_names]
     return "\n".join(lines) + "\n"
 
 
@@ -170,7 +199,8 @@ def format_csv(rows: Sequence[Row]) -> str:
     w.writerow(CSV_COLUMNS)
     for r in rows:
         w.writerow([r.method, r.label, _cell(r.tracking_score), _cell(r.tracking_score_std), _cell(r.success_rate),
-                    _cell(r.success_rate_std), _cell(r.paper_tracking_score), _cell(r.paper_success_rate), r.n_runs])
+                    _cell(r.success_rate_std), _cell(r.paper_tracking_score), _cell(r.paper_success_rate), r.n_runs,
+                    r.n_failed])
     return buf.getvalue()
 
 
@@ -192,27 +222,31 @@ def format_tex(rows: Sequence[Row], motion_rows: Sequence[Row], caption: str) ->
     for r in rows:
         lines.append(f"{_tex_escape(r.label)} & {_tex_pm(r.tracking_score, r.tracking_score_std)} & "
                      f"{_tex_pm(r.success_rate, r.success_rate_std)} & {paper(r.paper_tracking_score)} & "
-                     f"{paper(r.paper_success_rate)} & {r.n_runs} \\\\")
+                     f"{paper(r.paper_success_rate)} & {_runs(r)} \\\\")
     lines += [r"\midrule", r"\multicolumn{6}{l}{\emph{Per motion}} \\"]
     for r in motion_rows:
         lines.append(f"{_tex_escape(r.label)} ({_tex_escape(str(r.motion))}) & {_tex_pm(r.tracking_score, r.tracking_score_std)} & "
-                     f"{_tex_pm(r.success_rate, r.success_rate_std)} & & & {r.n_runs} \\\\")
+                     f"{_tex_pm(r.success_rate, r.success_rate_std)} & & & {_runs(r)} \\\\")
     lines += [r"\bottomrule", r"\end{tabular}", f"\\caption{{{caption}}}", r"\label{tab:table1}", r"\end{table}"]
     return "\n".join(lines) + "\n"
 
 
 def write_table(records: Sequence[RunRecord], methods: Sequence[tuple[str, str]], out_dir: str | Path,
-                title: str = "Table 1", paper: dict[str, dict] | None = None, stem: str = "table1") -> list[Path]:
-    """Write ``<stem>.md``, ``.csv`` and ``.tex`` into ``out_dir``; returns their paths."""
-    if not records:
+                title: str = "Table 1", paper: dict[str, dict] | None = None, stem: str = "table1",
+                failed: Sequence = ()) -> list[Path]:
+    """Write ``<stem>.md``, ``.csv`` and ``.tex`` into ``out_dir``; returns their paths.
+
+    ``failed``: the suite cells whose run failed (see :func:`collect_records`), shown as failed in their rows."""
+    if not records and not failed:
         raise InferactError("no finished runs to tabulate; run the suite first (make reproduce-table1)")
     paper = load_paper() if paper is None else paper
-    rows = aggregate(records, methods, paper)
-    motion_rows = aggregate(records, methods, paper, per_motion=True)
+    keys = failed_keys(failed)
+    rows = aggregate(records, methods, paper, failed=keys)
+    motion_rows = aggregate(records, methods, paper, per_motion=True, failed=keys)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.md", out / f"{stem}.csv", out / f"{stem}.tex"]
-    atomic_write_text(paths[0], format_markdown(rows, motion_rows, title))
+    atomic_write_text(paths[0], format_markdown(rows, motion_rows, title, [c.name for c in failed]))
     atomic_write_text(paths[1], format_csv(rows))
     atomic_write_text(paths[2], format_tex(rows, motion_rows, f"{_tex_escape(title)}: tracking score and success rate (mean $\\pm$ std over seeds and motions)"))
     return paths
