@@ -8,12 +8,15 @@ MOTIONS ?=
 RUN    ?=
 MOTION ?=
 ROOT   ?= runs
+EXECUTOR ?= local
+ADDRESS ?=
+STORAGE ?=
 export MUJOCO_GL ?= egl
 export MESA_SHADER_CACHE_DISABLE ?= true
 export JAX_COMPILATION_CACHE_DIR ?= $(CURDIR)/.cache/jax
 export PYTHONUNBUFFERED := 1
 
-.PHONY: setup demo test bench view view-compare clean help reproduce-table1 ablation-curves
+.PHONY: setup demo test bench bench-executors view view-compare clean help reproduce-table1 ablation-curves
 
 help:
 	@echo "make demo   - set up .venv if missing, then write a kinematic preview (video + Rerun recording) of a built-in motion"
@@ -21,13 +24,16 @@ help:
 	@echo "make bench  - physics and PPO throughput benchmark (writes results/bench/)"
 	@echo "make view RUN=runs/...  - open a run's Rerun recording"
 	@echo "make view-compare MOTION=NAME [ROOT=runs]  - open the Table 1 comparison recording of a motion (reference + every method)"
-	@echo "make reproduce-table1 [PRESET=smoke|paper] [MOTIONS=DIR]  - run (or reuse) the Table 1 suite; writes table1.md/.csv/.tex"
-	@echo "make ablation-curves [PRESET=smoke|paper] [MOTIONS=DIR]    - run (or reuse) the ablation suite; writes ablation_curves.png/.csv"
+	@echo "make reproduce-table1 [PRESET=smoke|paper] [MOTIONS=DIR] [EXECUTOR=local|ray] [ADDRESS=HEAD] [STORAGE=DIR]"
+	@echo "                     - run (or reuse) the Table 1 suite; writes table1.md/.csv/.tex (EXECUTOR=ray: on a Ray cluster)"
+	@echo "make ablation-curves [PRESET=smoke|paper] [MOTIONS=DIR] [EXECUTOR=...] [ADDRESS=...] [STORAGE=...]"
+	@echo "                     - run (or reuse) the ablation suite; writes ablation_curves.png/.csv"
+	@echo "make bench-executors - time the smoke suite on the local and the Ray executor (writes results/bench/)"
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -e '.[test,ray]'
 	@touch $(STAMP)
 
 setup: $(STAMP)
@@ -41,11 +47,17 @@ test: setup
 bench: setup
 	$(BIN)/inferact bench --force
 
+SUITE_ARGS = --preset $(PRESET) $(if $(MOTIONS),--motions $(MOTIONS),) --executor $(EXECUTOR) \
+             $(if $(ADDRESS),--address $(ADDRESS),) $(if $(STORAGE),--storage $(STORAGE),)
+
 reproduce-table1: setup
-	$(BIN)/inferact suite table1 --preset $(PRESET) $(if $(MOTIONS),--motions $(MOTIONS),)
+	$(BIN)/inferact suite table1 $(SUITE_ARGS)
 
 ablation-curves: setup
-	$(BIN)/inferact suite ablation --preset $(PRESET) $(if $(MOTIONS),--motions $(MOTIONS),)
+	$(BIN)/inferact suite ablation $(SUITE_ARGS)
+
+bench-executors: setup
+	$(BIN)/python scripts/bench_suite_executors.py
 
 view: setup
 	@test -n "$(RUN)" || (echo "usage: make view RUN=runs/<suite>/<method>/<motion>/s<seed>" && exit 2)

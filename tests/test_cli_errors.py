@@ -155,6 +155,11 @@ CASES = [
     # suite
     (["suite", "table1", "--root", "afile"], "is a file"),
     (["suite", "table1", "--results", UNWRITABLE], "cannot write"),
+    (["suite", "table1", "--address", "10.0.0.1:6379"], "--executor ray"),
+    (["suite", "table1", "--executor", "ray", "--cpus-per-cell", "0"], "--cpus-per-cell"),
+    (["suite", "table1", "--executor", "ray", "--retries", "-1"], "--retries"),
+    (["suite", "table1", "--executor", "ray", "--address", " "], "--address is empty"),
+    (["suite", "table1", "--executor", "dask"], "invalid choice"),
     (["suite", "media", "nosummary"], "no summary.json"),
     (["suite", "media", "suite", "--width", "17"], "16"),
     # argparse

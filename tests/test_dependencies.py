@@ -33,6 +33,17 @@ def _pins() -> dict[str, str]:
     return pins
 
 
+def _extra_pins() -> dict[str, str]:
+    """Pins of the optional extras (``pip install -e '.[ray]'``): importable where the package imports them lazily."""
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"].get("optional-dependencies", {})
+    pins = {}
+    for spec in (s for specs in extras.values() for s in specs):
+        m = re.fullmatch(r"([A-Za-z0-9_.\-]+)(?:\[[A-Za-z0-9_,\-]+\])?==([0-9][A-Za-z0-9.\-]*)", spec)
+        assert m, f"optional {spec!r} is not an exact pin (name==version)"
+        pins[m.group(1).lower()] = m.group(2)
+    return pins
+
+
 def _imports() -> set[str]:
     """Dotted module names imported anywhere in the package (``from a import b`` counts as a and a.b)."""
     found = set()
@@ -64,7 +75,7 @@ def test_every_pinned_package_is_imported():
 
 
 def test_every_third_party_import_is_pinned():
-    provided = {IMPORT_NAME.get(d, d.replace("-", "_")).split(".")[0] for d in _pins()}
+    provided = {IMPORT_NAME.get(d, d.replace("-", "_")).split(".")[0] for d in {**_pins(), **_extra_pins()}}
     local = set(PACKAGES)
     top = {name.split(".")[0] for name in _imports()}
     missing = sorted(top - provided - local - set(sys.stdlib_module_names) - {"__future__"})

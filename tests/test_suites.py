@@ -167,7 +167,7 @@ def test_budget_and_curve_interval_go_to_the_launch_not_the_identity(tmp_path, m
     from inferact.harness.suite_cli import run_cells, select_methods
 
     launched = []
-    monkeypatch.setattr(devices, "launch_runs", lambda specs, on_finish=None: launched.extend(specs) or [])
+    monkeypatch.setattr(devices, "launch_runs", lambda specs, **callbacks: launched.extend(specs) or [])
     cells = select_methods(expand_suite("table1", "smoke", root=tmp_path, program=PROGRAM), "inferact,summon_physics")
     assert [c.method.name for c in cells] == ["summon", "summon_physics", "inferact"]  # physics brings its SUMMON cell
     run_cells(cells, PROGRAM, minutes=30, curve_interval=25)

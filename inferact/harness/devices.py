@@ -49,6 +49,10 @@ class RunOutcome:
     returncode: int
     wall_s: float
     """Seconds from start to exit."""
+    node: str | None = None
+    """Where it ran, when an executor places runs on machines (the Ray executor: node id and host name)."""
+    error: str | None = None
+    """Why it ended without an exit status of its own (e.g. its Ray task failed every retry)."""
 
     @property
     def ok(self) -> bool:
@@ -120,14 +124,14 @@ def _start(spec: RunSpec, gpu: int | None) -> tuple[subprocess.Popen, object | N
 
 def launch_runs(runs: Sequence[RunSpec], gpus: Sequence[int] | None = None,
                 on_finish: Callable[[RunOutcome], None] | None = None,
-                poll_s: float = 0.1) -> list[RunOutcome]:
+                poll_s: float = 0.1, on_start: Callable[[RunSpec], None] | None = None) -> list[RunOutcome]:
     """Run every spec to completion, at most one per GPU at a time; outcomes in input order.
 
     ``gpus`` defaults to :func:`visible_gpus`. Placement is :func:`assign_runs`'s
     round-robin, so a rerun lands each run on the same GPU. A failing run does not
     stop the others (check ``outcome.ok``); every program is checked before any
     run starts. On an exception (e.g. Ctrl-C) the runs started here are terminated.
-    ``on_finish(outcome)`` is called as each run ends.
+    ``on_start(spec)`` is called as each run starts, ``on_finish(outcome)`` as each ends.
     """
     runs = list(runs)
     for spec in runs:
@@ -147,6 +151,8 @@ def launch_runs(runs: Sequence[RunSpec], gpus: Sequence[int] | None = None,
                     index = queue.pop(0)
                     proc, log = _start(runs[index], gpu)
                     active[gpu] = (index, proc, log, time.perf_counter())
+                    if on_start is not None:
+                        on_start(runs[index])
             for gpu, (index, proc, log, started) in list(active.items()):
                 code = proc.poll()
                 if code is None:

@@ -3,8 +3,8 @@
 ``table1``: SUMMON, SUMMON in physics, INFERACT w/ POSA labels and INFERACT on the evaluation
 motions x seeds -> ``table1.md/.csv/.tex``, a recording and a video per physics run and a
 comparison video per motion. ``ablation``: the four layout variants -> ``ablation_curves.png/.csv``.
-Every run is a subprocess of an existing CLI (spread over local GPUs by
-:func:`inferact.harness.devices.launch_runs`); finished runs are reused, a folder holding a run
+Every run is a subprocess of an existing CLI, started by an executor
+(:mod:`inferact.harness.executors`: local GPUs / CPU, or a Ray cluster); finished runs are reused, a folder holding a run
 with a different command line is refused before anything starts. ``media RUN_DIR`` writes one
 run's ``trajectory.npz``, ``recording.rrd``, ``video.mp4`` (and a layout run's plots).
 """
@@ -33,13 +33,33 @@ def _media_fresh(run_dir: Path) -> bool:
     return json.loads(stamp.read_text()).get("summary_mtime") == summary.stat().st_mtime
 
 
-def run_cells(cells, program: tuple[str, ...], minutes: float | None = None, curve_interval: int | None = None) -> tuple[list, list]:
-    """Launch every pending cell (SUMMON first: SUMMON in physics reads its layout); returns (ran, failed).
+def cell_jobs(cells, minutes: float | None = None, curve_interval: int | None = None) -> list:
+    """One :class:`~inferact.harness.executors.Job` per cell: SUMMON cells in phase 0, the rest in phase 1, and
+    each SUMMON-in-physics cell after the SUMMON cell whose layout it reads (when that one runs in this call)."""
+    from inferact.harness.devices import RunSpec
+    from inferact.harness.executors import Job
 
-    ``minutes``: each physics run trains at most this long in this call (``--minutes``; not part of the
-    cell's identity, so the next call resumes the stopped runs). ``curve_interval``: layout runs evaluate their
-    curve point every this many iterations (appended to the run's ``--set``; give the same value on every call)."""
-    from inferact.harness.devices import RunSpec, launch_runs
+    summon = {(c.suite, c.motion.name): c.name for c in cells if c.method.kind == "summon"}
+    jobs = []
+    for c in cells:
+        curve = (f"curve_interval={curve_interval}",) if (curve_interval and c.method.kind == "layout") else ()
+        budget = ("--minutes", f"{minutes:g}") if (minutes and c.method.physics) else ()
+        after = (summon[(c.suite, c.motion.name)],) if c.method.kind == "summon_physics" and (c.suite, c.motion.name) in summon else ()
+        jobs.append(Job(RunSpec(c.name, c.command + curve + budget, log_path=c.run_dir / "run.log"),
+                        phase=0 if c.method.kind == "summon" else 1, after=after))
+    return jobs
+
+
+def run_cells(cells, program: tuple[str, ...], minutes: float | None = None, curve_interval: int | None = None,
+              executor=None) -> tuple[list, list]:
+    """Run every pending cell on ``executor`` (default: the local one); returns (ran, failed) outcomes.
+
+    SUMMON cells come first (SUMMON in physics reads their layout). ``minutes``: each physics run trains at
+    most this long in this call (``--minutes``; not part of the cell's identity, so the next call resumes the
+    stopped runs). ``curve_interval``: layout runs evaluate their curve point every this many iterations
+    (appended to the run's ``--set``; give the same value on every call). One progress line counts the cells."""
+    from inferact.harness.executors import LocalExecutor
+    from inferact.harness.progress import SuiteProgress
     from inferact.harness.suites import check_cell, mark_cell
 
     states = [check_cell(c) for c in cells]  # refuses a changed config before any run starts
@@ -48,36 +68,39 @@ def run_cells(cells, program: tuple[str, ...], minutes: float | None = None, cur
             print(f"already finished: {s.cell.name}")
     pending = [s.cell for s in states if not s.done]
     ran, failed = [], []
-    for phase in ([c for c in pending if c.method.kind == "summon"], [c for c in pending if c.method.kind != "summon"]):
-        if not phase:
-            continue
-        specs = []
-        for c in phase:
-            mark_cell(c)
-            curve = (f"curve_interval={curve_interval}",) if (curve_interval and c.method.kind == "layout") else ()
-            budget = ("--minutes", f"{minutes:g}") if (minutes and c.method.physics) else ()
-            specs.append(RunSpec(c.name, c.command + curve + budget, log_path=c.run_dir / "run.log"))
-
-        def done(outcome):
-            status = "ok" if outcome.ok else f"FAILED (exit {outcome.returncode}; see {outcome.spec.log_path})"
-            print(f"{outcome.spec.name}: {status} in {outcome.wall_s:.0f} s", flush=True)
-
-        for outcome in launch_runs(specs, on_finish=done):
-            (ran if outcome.ok else failed).append(outcome)
+    if not pending:
+        return ran, failed
+    for c in pending:
+        mark_cell(c)
+    progress = SuiteProgress(total=len(cells), done=len(cells) - len(pending))
+    progress.show()
+    try:
+        outcomes = (executor or LocalExecutor()).run(cell_jobs(pending, minutes, curve_interval), progress)
+    finally:
+        progress.close()
+    for outcome in outcomes:
+        (ran if outcome.ok else failed).append(outcome)
     return ran, failed
 
 
-def run_media_jobs(cells, program: tuple[str, ...], width: int, height: int) -> list:
+def run_media_jobs(cells, program: tuple[str, ...], width: int, height: int, executor=None) -> list:
     """``inferact suite media`` for every finished physics cell whose media are missing or stale; returns failures."""
-    from inferact.harness.devices import RunSpec, launch_runs
+    from inferact.harness.devices import RunSpec
+    from inferact.harness.executors import Job, LocalExecutor
+    from inferact.harness.progress import SuiteProgress
 
-    specs = []
+    jobs = []
     for c in cells:
         if c.method.physics and c.summary_path.is_file() and not _media_fresh(c.run_dir):
-            specs.append(RunSpec(f"media {c.name}", program + ("suite", "media", str(c.run_dir), "--width", str(width),
-                                                               "--height", str(height)), log_path=c.run_dir / "media.log"))
-    outcomes = launch_runs(specs, on_finish=lambda o: print(f"{o.spec.name}: {'ok' if o.ok else 'FAILED, see ' + str(o.spec.log_path)}"
-                                                            f" in {o.wall_s:.0f} s", flush=True)) if specs else []
+            jobs.append(Job(RunSpec(f"media {c.name}", program + ("suite", "media", str(c.run_dir), "--width", str(width),
+                                                                "--height", str(height)), log_path=c.run_dir / "media.log")))
+    if not jobs:
+        return []
+    progress = SuiteProgress(total=len(jobs), label="media")
+    try:
+        outcomes = (executor or LocalExecutor()).run(jobs, progress)
+    finally:
+        progress.close()
     return [o for o in outcomes if not o.ok]
 
 
@@ -184,6 +207,10 @@ def cmd_suite(args) -> int:
         raise InferactError(f"--minutes must be > 0, got {args.minutes}")
     if args.curve_interval is not None and not args.curve_interval >= 1:
         raise InferactError(f"--curve-interval must be >= 1 iteration, got {args.curve_interval}")
+    from inferact.harness.executors import ExecutorConfig, open_executor
+
+    # bad executor options, and Ray missing for --executor ray, are one line here, before any work
+    executor_config = ExecutorConfig(args.executor, args.address, args.cpus_per_cell, args.retries).check()
     cells = select_methods(expand_suite(suite, preset, root=root, program=program, motions=motions), args.methods)
     # Table 1 on clips keeps the procedural suite beside it: its ground truth gives the placement error
     proc_motions = procedural_suite(preset, root, suite) if suite == "table1" and source != PROCEDURAL and not args.no_procedural else []
@@ -195,9 +222,12 @@ def cmd_suite(args) -> int:
     if proc_cells:
         print(f"  + {len(proc_cells)} runs on the procedural motions ({', '.join(m.name for m in proc_motions)}) for "
               f"table1_procedural (--no-procedural skips them)")
-    write_procedural_files(motions + proc_motions)
-    _, failed = run_cells(cells + proc_cells, program, args.minutes, args.curve_interval)
-    media_failed = [] if args.no_media else run_media_jobs(cells + proc_cells, program, *preset.media_size)
+    with open_executor(executor_config) as executor:  # a cluster that can't be reached is refused before any file is written
+        if executor.describe_cluster():
+            print(executor.describe_cluster())
+        write_procedural_files(motions + proc_motions)
+        _, failed = run_cells(cells + proc_cells, program, args.minutes, args.curve_interval, executor)
+        media_failed = [] if args.no_media else run_media_jobs(cells + proc_cells, program, *preset.media_size, executor=executor)
     outputs = []
     what = "procedural motions (NOT the paper's SAMP clips)" if source == PROCEDURAL else f"clips of {source}, whole"
     if suite == "table1":
@@ -210,16 +240,20 @@ def cmd_suite(args) -> int:
             if not these:
                 continue
             records, missing = collect_records(these)
-            for name in missing:
-                print(f"no summary: {name}")
-            if records or stem == "table1":
+            for cell in missing:
+                print(f"no summary: {cell.name} (failed; in the table as failed)")
+            if records or missing or stem == "table1":
                 title = f"Table 1 (preset {preset.name}, {label}, seeds {list(preset.seeds)})"
                 rows = [(m.name, m.label) for m in SUITES[suite]]
-                outputs += write_table(records, rows[:1] + [SUMMON_CAPSULES] + rows[1:], results, title=title, stem=stem)
+                outputs += write_table(records, rows[:1] + [SUMMON_CAPSULES] + rows[1:], results, title=title, stem=stem,
+                                       failed=missing)
     else:
         from inferact.harness.curves import variant_curves, write_curves
 
-        outputs += write_curves(variant_curves(cells), results, title=f"Ablation ({preset.name}, {what})")
+        lost = [c for c in cells if not c.summary_path.is_file()]
+        for cell in lost:
+            print(f"no summary: {cell.name} (failed; its variant's label says so)")
+        outputs += write_curves(variant_curves(cells, lost), results, title=f"Ablation ({preset.name}, {what})")
     elapsed = time.perf_counter() - started
     for path in outputs:
         print(f"wrote {path}")
@@ -290,7 +324,22 @@ def register(sub) -> None:
         t.add_argument("--curve-interval", type=int, default=None,
                        help="layout runs: a curve point every N iterations (default: num_iterations / 10; set it with --minutes)")
         t.add_argument("--no-procedural", action="store_true", help="table1 on clips: skip the procedural runs of table1_procedural")
-        t.add_argument("--root", default="runs", help="where run folders go (default runs/)")
+        t.add_argument("--root", "--storage", dest="root", default="runs", metavar="DIR",
+                       help="where run folders go (default runs/); with --executor ray on several machines, a shared "
+                            "filesystem every node mounts at the same path (a relative path is taken from the current "
+                            "folder, which must then be on it too)")
+        t.add_argument("--executor", default="local", choices=("local", "ray"),
+                       help="local: the runs as subprocesses of this machine, one per GPU (one at a time on a CPU); ray: "
+                            "each run a Ray task on the cluster at --address (or on a local Ray started for the call), "
+                            "retried from its checkpoint when its worker dies (needs pip install -e '.[ray]')")
+        t.add_argument("--address", default=None, metavar="ADDR",
+                       help="ray: the cluster's head (the address `ray start --head` prints, or auto for the cluster this "
+                            "machine belongs to); default: start a local Ray for this call")
+        t.add_argument("--cpus-per-cell", type=int, default=1, metavar="N",
+                       help="ray, CPU-only cluster: CPUs each run reserves (default 1); a native-physics run uses every core "
+                            "of its node, so the nodes' core count runs one per node (on a cluster with GPUs each run takes 1 GPU)")
+        t.add_argument("--retries", type=int, default=2, metavar="N",
+                       help="ray: reruns of a run whose worker or process died, each resuming from its checkpoint (default 2)")
         t.add_argument("--results", default=None, help="output folder (default: results/ for paper, runs/<suite>/results/ for smoke)")
         t.add_argument("--no-media", action="store_true", help="skip recordings, videos and plots")
         t.set_defaults(func=cmd_suite)
