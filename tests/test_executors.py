@@ -2,8 +2,10 @@
 
 The Ray acceptance tests run a small Table 1 suite (smoke preset, ``--methods summon_physics,inferact``: the
 SUMMON cell, SUMMON in physics after it, INFERACT beside them; no media) and compare its ``table1.csv``
-with the local executor's, made once for the module. ``table1.csv`` holds no timings, so equal runs give
-equal bytes. The unit tests (progress line, the cell task, job order, option errors) need no cluster.
+with the local executor's, made once for the module (beside the first Ray run) with a compile cache the later
+runs reuse. ``table1.csv`` holds no timings, so equal runs give equal bytes. (b) and (c) of the issue share one
+suite call on the two-node cluster. The unit tests (progress line, the cell task, job order, option errors)
+need no cluster.
 """
 
 from __future__ import annotations
@@ -132,33 +134,58 @@ def _log_nodes(root: Path, method: str) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def ray_env():
-    """A private Ray temp folder (short: Ray's socket paths must fit 107 bytes) and no auth token in $HOME."""
+def ray_env(tmp_path_factory):
+    """The suite runs' environment: a private Ray temp folder (short: Ray's socket paths must fit 107 bytes), no
+    auth token written to $HOME, and one JAX compile cache for the module's runs that keeps every program (not
+    only those over a second), so the runs after the first skip most compiling (same programs, same numbers)."""
     tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")
+    env = {"RAY_TMPDIR": tmp, "RAY_AUTH_MODE": "disabled",  # a cluster of this machine's processes, gone after the test
+           "JAX_COMPILATION_CACHE_DIR": str(tmp_path_factory.mktemp("jax_cache")), "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("RAY_TMPDIR", tmp)
-        mp.setenv("RAY_AUTH_MODE", "disabled")  # a cluster of this machine's processes, gone after the test
-        yield {"RAY_TMPDIR": tmp, "RAY_AUTH_MODE": "disabled"}
+        for key, value in env.items():
+            mp.setenv(key, value)
+        yield env
     import shutil
 
     shutil.rmtree(tmp, ignore_errors=True)
 
 
+class Background:
+    """A suite run going on beside the tests; :meth:`table` waits for it."""
+
+    def __init__(self, root: Path, env: dict):
+        self.root, self.started = root, time.perf_counter()
+        self.proc = _suite(root, env=env, wait=False)
+        self._table: str | None = None
+
+    def table(self) -> str:
+        if self._table is None:
+            out, _ = self.proc.communicate(timeout=SUITE_TIMEOUT_S)
+            assert self.proc.returncode == 0, out[-3000:]
+            print(f"local executor: {time.perf_counter() - self.started:.0f} s")
+            self._table = _table(self.root)
+        return self._table
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            self.proc.wait(timeout=60)
+
+
 @pytest.fixture(scope="module")
-def local_table(tmp_path_factory):
-    """The local executor's table of the small suite (and its run folders)."""
-    root = tmp_path_factory.mktemp("local")
-    started = time.perf_counter()
-    _suite(root)
-    print(f"local executor: {time.perf_counter() - started:.0f} s")
-    return _table(root)
+def local_table(tmp_path_factory, ray_env):
+    """The local executor's table of the small suite. It runs in the background while the first Ray test runs: the
+    local executor runs one cell at a time, which leaves the second core of a 2-core machine to the Ray run."""
+    run = Background(tmp_path_factory.mktemp("local"), ray_env)
+    yield run
+    run.stop()
 
 
 @pytest.mark.slow
 def test_local_ray_gives_the_local_executors_table(local_table, ray_env, tmp_path):
     """(a) No --address: a local Ray started for the call (this machine's CPUs, 1 per cell); same table1.csv."""
     done = _suite(tmp_path, "--executor", "ray", env=ray_env)
-    assert _table(tmp_path) == local_table
+    assert _table(tmp_path) == local_table.table()
     assert "ray: 1 node(s)" in done.stdout and "cells: 3 done / 0 running / 0 failed / 3 total" in done.stdout
     for method in ("summon_physics", "inferact"):  # each segment names the Ray node and worker it ran in
         (segment,) = _segments(tmp_path, method)
@@ -205,7 +232,7 @@ def test_two_node_cluster_places_cells_on_both_and_a_killed_worker_resumes(local
             proc.kill()
             proc.wait()
     assert proc.returncode == 0, out[-3000:]
-    assert _table(tmp_path) == local_table
+    assert _table(tmp_path) == local_table.table()
     # placement: the two cells that started together ran on the two nodes, as their logs and meta.json say
     assert {_log_nodes(tmp_path, "summon")[0], _log_nodes(tmp_path, "inferact")[0]} == nodes
     assert _segments(tmp_path, "inferact")[0]["node"] == _log_nodes(tmp_path, "inferact")[0]
