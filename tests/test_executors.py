@@ -58,6 +58,7 @@ def test_progress_line_counts_cells_and_estimates_the_rest():
 
 @pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")  # JAX (imported by conftest) warns on any fork; the child only execs
 def test_ray_task_raises_on_a_signal_death_and_returns_an_exit_status(tmp_path, monkeypatch):
+    pytest.importorskip("ray")  # `make test` installs the extra; a checkout without it skips the Ray tests
     from inferact.harness.ray_executor import ATTEMPT_MARK, CellKilled, StorageNotShared, attempts, run_cell
 
     monkeypatch.setenv("OMP_NUM_THREADS", "1")  # what Ray sets in a 1-CPU task: the cell must not inherit it
@@ -138,6 +139,7 @@ def ray_env(tmp_path_factory):
     """The suite runs' environment: a private Ray temp folder (short: Ray's socket paths must fit 107 bytes), no
     auth token written to $HOME, and one JAX compile cache for the module's runs that keeps every program (not
     only those over a second), so the runs after the first skip most compiling (same programs, same numbers)."""
+    pytest.importorskip("ray")
     tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")
     env = {"RAY_TMPDIR": tmp, "RAY_AUTH_MODE": "disabled",  # a cluster of this machine's processes, gone after the test
            "JAX_COMPILATION_CACHE_DIR": str(tmp_path_factory.mktemp("jax_cache")), "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
