@@ -1,0 +1,102 @@
+#!/usr/bin/env python3
+"""Where along its clip a trained controller loses reward: step-by-step terms of its rollouts.
+
+Prints, for the last checkpoint of a tracker run folder:
+
+* the deterministic rollout from frame 0 without start noise (``inferact.eval.trajectory``): per
+  printed step the simulated and reference pelvis height, the largest key-body error, the reward and
+  each reward term, and the largest hinge error with its DoF index;
+* with ``--perturbed N``: the first N of the evaluation's perturbed rollouts (``track eval``'s seeds
+  and noise), each with the step at which it ended early, if it did, and its largest error.
+
+    python scripts/rollout_profile.py runs/cpu/sit_h0.45_term03 --every 10
+    python scripts/rollout_profile.py runs/cpu/lie_down --steps 8 --every 1 --perturbed 16
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+
+def profile(run: Path, steps: int | None, every: int) -> None:
+    from inferact.eval.trajectory import run_trajectories
+
+    for t in run_trajectories(run):
+        n = len(t.terms["reward"]) if steps is None else min(steps, len(t.terms["reward"]))
+        rows = slice(0, n, every)
+        hinge = np.abs(t.qpos[:, 7:] - t.ref_qpos[:, 7:])
+        print(f"{t.motion}: {len(t.terms['reward'])} steps alive, mean reward {t.terms['reward'].mean():.3f}, "
+              f"largest error {t.terms['max_body_error'].max():.3f} m at step {int(t.terms['max_body_error'].argmax())}")
+        print("  step          ", np.arange(n)[rows])
+        print("  pelvis z sim  ", t.qpos[:n, 2][rows])
+        print("  pelvis z ref  ", t.ref_qpos[:n, 2][rows])
+        for key in ("max_body_error", "reward", *sorted(k for k in t.terms if k.startswith("r_"))):
+            print(f"  {key:<14}", t.terms[key][:n][rows])
+        print("  hinge err max ", hinge[:n].max(1)[rows])
+        print("  hinge err dof ", hinge[:n].argmax(1)[rows])
+
+
+def perturbed(run: Path, count: int) -> None:
+    import jax
+    import jax.numpy as jnp
+
+    from inferact.eval.tracking import EvalConfig, clip_steps, eval_env_config
+    from inferact.eval.trajectory import load_controller
+    from inferact.rl.tracker import config_from_dict, setup
+
+    _, networks, params, names, _, _ = load_controller(run)
+    cfg = config_from_dict(json.loads((run / "config.json").read_text()))
+    evaluation = EvalConfig()
+    env = setup(cfg).env(eval_env_config(cfg.env, evaluation))
+    keys = jax.random.split(jax.random.PRNGKey(evaluation.seed), evaluation.num_rollouts)[:count]
+    for clip, (name, length) in enumerate(zip(names, clip_steps(env))):
+        def one(key):
+            def body(state, _):
+                nxt = env.step(state, networks.policy_mean(params, state.obs))
+                return nxt, (nxt.metrics["max_body_error"], nxt.metrics["terminated"], nxt.done)
+
+            _, out = jax.lax.scan(body, env.reset_to(key, jnp.int32(clip), 0.0), None, length=length)
+            return out
+
+        err, terminated, done = jax.device_get(jax.jit(jax.vmap(one))(keys))
+        print(f"{name}: {count} perturbed rollouts of {length} steps")
+        for i in range(count):
+            end = int(np.argmax(done[i])) if done[i].any() else length - 1
+            early = bool(terminated[i][: end + 1].any())
+            print(f"  rollout {i:2d}: {'ended early at step ' + str(end) if early else 'ran to the end':<26} "
+                  f"largest error {err[i][: end + 1].max():.3f} m")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("run", type=Path, help="a tracker run folder with a checkpoint")
+    parser.add_argument("--steps", type=int, default=None, help="print only the first STEPS steps (default: all)")
+    parser.add_argument("--every", type=int, default=10, help="print every EVERY-th step (default 10)")
+    parser.add_argument("--perturbed", type=int, default=0, metavar="N",
+                        help="also run the first N of the evaluation's perturbed rollouts (at most 16)")
+    args = parser.parse_args(argv)
+    if args.every < 1 or (args.steps is not None and args.steps < 1) or not 0 <= args.perturbed <= 16:
+        parser.error("--every and --steps must be >= 1, --perturbed within 0..16")
+    np.set_printoptions(precision=3, suppress=True, linewidth=200)
+    from inferact.errors import InferactError
+
+    try:
+        profile(args.run, args.steps, args.every)
+        if args.perturbed:
+            perturbed(args.run, args.perturbed)
+    except InferactError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
