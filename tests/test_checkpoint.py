@@ -131,3 +131,24 @@ def test_extras_are_saved_in_the_same_folder_and_loaded_by_name(tmp_path):
     (path / "layout.npz").write_bytes((path / "layout.npz").read_bytes()[:40])  # damaged: refused before any env is built
     with pytest.raises(InferactError, match="damaged"):
         ckpt.verify_checkpoint(path)
+
+
+def test_learning_rate_decays_by_env_steps_and_resumes_on_schedule(tmp_path):
+    lr0, lr1 = 1e-3, 1e-4
+    cfg = _config(learning_rate=lr0, learning_rate_end=lr1, learning_rate_decay_timesteps=16 * 8 * 2)
+    full = train(ENV, cfg, checkpoint_dir=tmp_path / "full")
+    # logged after iterations 1..4: halfway, then the end value, kept
+    assert [m["learning_rate"] for m in full.metrics_history] == pytest.approx([0.5 * (lr0 + lr1), lr1, lr1, lr1])
+    constant = train(ENV, cfg.replace(learning_rate_end=None))
+    assert [m["learning_rate"] for m in constant.metrics_history] == pytest.approx([lr0] * 4)
+    # the schedule reaches the updates, not only the log
+    assert not all(np.array_equal(x, y) for x, y in zip(_leaves(full.train_state.policy_params),
+                                                           _leaves(constant.train_state.policy_params)))
+    # its step count is in the optimiser state, so a resumed run continues on schedule, bit for bit
+    saved = ckpt.list_checkpoints(tmp_path / "full")[0]
+    (tmp_path / "resumed").mkdir()
+    shutil.copytree(saved, tmp_path / "resumed" / saved.name)
+    resumed = train(ENV, cfg, checkpoint_dir=tmp_path / "resumed", resume=True)
+    assert [m["learning_rate"] for m in resumed.metrics_history] == pytest.approx([lr1, lr1])
+    for x, y in zip(_leaves(full.train_state), _leaves(resumed.train_state)):
+        assert np.array_equal(x, y)

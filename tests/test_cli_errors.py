@@ -123,6 +123,8 @@ CASES = [
     (["track", "train", "--motion", "proc:sit:0.45", "--out", UNWRITABLE], "cannot write"),
     (["track", "train", "--motion", "proc:sit:0.45", "--out", "fresh", "--resume"], "drop --resume"),
     (["track", "train", "--motion", "proc:sit:0.45", "--out", "fresh", "--set", "ppo.num_envz=4"], "num_envs"),
+    (["track", "train", "--motion", "proc:sit:0.45", "--out", "fresh", "--set", "ppo.learning_rate_end=-1"],
+     "learning_rate_end"),
     (["track", "train", "--motion", "proc:sit:0.45", "--out", "fresh", "--minutes", "0"], "--minutes"),
     (["track", "eval", "track_damaged"], "cannot read checkpoint"),
     (["track", "eval", "nosummary"], "not a tracker run folder"),

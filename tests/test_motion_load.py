@@ -240,3 +240,28 @@ def test_auto_crop_keeps_the_window(real_clips):
     first = int(np.ceil(w.start_s * 30 - 1e-3))
     assert np.array_equal(cropped.qpos[0], full.qpos[first])
     assert [x.kind for x in interaction_windows(cropped)] == ["lie"]
+
+
+def test_auto_crops_start_and_end_upright(real_clips):
+    """A margin that lands mid-descent (lie_down lies down slowly) moves back to an upright frame, so
+    reference-state initialisation and the frame-0 evaluation never start the character falling."""
+    from inferact.motion.crop import upright_frames
+
+    for name in ("armchair", "chair_mo", "lie_down", "lie_down_2"):
+        path, full, report = real_clips[name]
+        cropped, rep = load_motion_report(path, crop="auto")
+        first = int(np.ceil(rep.crop[0] * full.fps - 1e-3))
+        last = first + cropped.num_frames - 1
+        upright = upright_frames(full)  # labelled on the full clip: smoothing at a crop's edge sees less
+        assert upright[first] and upright[last], (name, first, last)
+    # lie_down: the 2 s margin alone starts at 7.47 s, pelvis 0.76 m and falling; the crop starts earlier
+    assert real_clips["lie_down"][2].windows[0].start_s < 7.0
+
+
+def test_window_edges_move_to_the_nearest_upright_frames():
+    from inferact.motion.crop import _extend_to_upright
+
+    upright = np.array([1, 1, 0, 0, 0, 0, 0, 1, 0, 1], bool)
+    assert _extend_to_upright(upright, 4, 6) == (1, 7)
+    assert _extend_to_upright(upright, 1, 7) == (1, 7)  # already upright: unchanged
+    assert _extend_to_upright(np.zeros(10, bool), 4, 6) == (4, 6)  # none on either side: unchanged

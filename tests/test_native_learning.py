@@ -35,7 +35,9 @@ def test_tracker_learns_on_the_native_backend(tmp_path):
                                      eval=EvalConfig(num_rollouts=8)))
     assert cfg.env.backend == "native"  # the CPU default
     network = dataclasses.replace(cfg.ppo.network, hidden_sizes=(128, 64))
-    cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, network=network, **PPO))
+    # PPO's own learning from the network initialisation: the warm start (tests/test_warm_start.py) is off
+    cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, network=network, **PPO),
+                              warm_start=dataclasses.replace(cfg.warm_start, enabled=False))
     st = setup(cfg)
     first = load_motion_spec("proc:sit:0.45", cfg.fps, "none").qpos[:1]
     clip = motion_from_qpos("stand", cfg.fps, np.repeat(first, int(2 * cfg.fps), 0))

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from inferact.errors import InferactError, require
 from inferact.eval.tracking import EvalConfig
-from inferact.rl.config import PPOConfig, preset as ppo_preset
+from inferact.rl.config import PPOConfig, WarmStartConfig, preset as ppo_preset
 from inferact.sim.config import EnvConfig
 from inferact.sim.slots import MAX_SLOTS
 
@@ -126,6 +126,9 @@ class LayoutConfig:
     """Pose priors."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Evaluation of the final most probable layout."""
+    warm_start: WarmStartConfig = field(default_factory=WarmStartConfig)
+    """Fit of the fresh controller to the reference-PD controller before PPO, as the tracker's
+    (see inferact.rl.warm_start): every Table 1 method starts from the same controller."""
 
     def validate(self) -> None:
         """One-line errors for settings that cannot run (before anything compiles)."""
@@ -149,6 +152,7 @@ class LayoutConfig:
         require(self.generator.placement_margin >= 0 and self.generator.min_half_extent > 0,
                 "generator.placement_margin must be >= 0 and generator.min_half_extent > 0")
         self.ppo.validate()
+        self.warm_start.validate()
 
 
 # Per preset: the loop sizes that differ from the paper's (smoke must finish in minutes on 2 CPU cores;
@@ -157,7 +161,8 @@ PRESET_LOOP = {
     "smoke": {"hold_steps": 8, "frame_value_interval": 2, "env": {"num_slots": 1}, "curve_points": 2,
               "ppo": {"num_envs": 8, "unroll_length": 4, "num_minibatches": 2, "update_epochs": 1,
                       "num_timesteps": 8 * 4 * 6, "log_interval": 1, "checkpoint_interval": 3},
-              "frame_value": {"steps": 20}},
+              "frame_value": {"steps": 20},
+              "warm_start": {"num_envs": 8, "steps": 8, "sgd_steps": 50, "minibatch_size": 64}},
     "cpu": {},  # the paper's loop sizes over the PPO 'cpu' preset (native backend, a few cores)
     "paper": {},
 }
@@ -171,8 +176,9 @@ def resolve_config(config: LayoutConfig, num_objects: int) -> LayoutConfig:
     ppo = ppo_preset(config.preset).replace(**loop.pop("ppo", {}))
     fv = dataclasses.replace(config.frame_value, **loop.pop("frame_value", {}))
     env = dataclasses.replace(config.env, **loop.pop("env", {}))
+    warm = dataclasses.replace(config.warm_start, **loop.pop("warm_start", {}))
     ppo = dataclasses.replace(ppo, seed=config.seed)
-    return sync_network(dataclasses.replace(config, ppo=ppo, frame_value=fv, env=env, **loop), num_objects)
+    return sync_network(dataclasses.replace(config, ppo=ppo, frame_value=fv, env=env, warm_start=warm, **loop), num_objects)
 
 
 def sync_network(config: LayoutConfig, num_objects: int) -> LayoutConfig:

@@ -27,6 +27,7 @@ import dataclasses
 import json
 import time
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import jax
@@ -397,6 +398,7 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
                                                        prior_time["train_seconds"])
 
     from inferact.rl.networks import make_ppo_networks
+    from inferact.rl.warm_start import warm_start_init_fn
 
     env = st.env()
     loop = DualLoop(st, env)
@@ -449,7 +451,8 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
 
     result = train(env, cfg.ppo, progress_fn=progress_fn, checkpoint_dir=run_dir / "checkpoints", resume=resume,
                    rollout_extras_fn=make_extras_fn(cfg, st.row_starts), iteration_hook=hook,
-                   checkpoint_extras_fn=lambda ts: {CHECKPOINT_EXTRA: box["S"].replace(step=ts.step)})
+                   checkpoint_extras_fn=lambda ts: {CHECKPOINT_EXTRA: box["S"].replace(step=ts.step)},
+                   init_fn=warm_start_init_fn(env, networks, cfg.warm_start, cfg.ppo, partial(_append_jsonl, metrics_path)))
     bar.close()
     iteration = int(jax.device_get(result.train_state.step))
     train_seconds = prior_time["train_seconds"] + time.perf_counter() - start
@@ -478,7 +481,7 @@ def config_from_dict(d: dict) -> LayoutConfig:
     """Inverse of :func:`config_to_dict` (a run folder's ``config.json``)."""
     from inferact.eval.tracking import EvalConfig
     from inferact.layout.config import FrameValueConfig, GeneratorConfig, PriorConfig
-    from inferact.rl.config import PPOConfig
+    from inferact.rl.config import PPOConfig, WarmStartConfig
     from inferact.sim.config import env_config_from_dict
 
     d = dict(d)
@@ -486,5 +489,6 @@ def config_from_dict(d: dict) -> LayoutConfig:
     g, f = dict(d.pop("generator")), dict(d.pop("frame_value"))
     g["hidden_sizes"], f["hidden_sizes"] = tuple(g["hidden_sizes"]), tuple(f["hidden_sizes"])
     return LayoutConfig(**{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d.pop("ppo")),
-                           "eval": EvalConfig(**d.pop("eval")), "prior": PriorConfig(**d.pop("prior"))},
+                           "eval": EvalConfig(**d.pop("eval")), "prior": PriorConfig(**d.pop("prior")),
+                           "warm_start": WarmStartConfig.from_dict(d.pop("warm_start", None))},
                         env=env, generator=GeneratorConfig(**g), frame_value=FrameValueConfig(**f))

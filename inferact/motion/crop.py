@@ -10,6 +10,9 @@ purely kinematic and uses only body positions, so it works for every loader:
   not hold it up (pelvis close to the feet), e.g. lying on a high bed.
 
 A pose must hold for ``min_hold_s`` to count, so crouches in jumps do not.
+
+A window's margins reach back (and forward) to an upright frame: a clip must not begin mid-descent,
+where reference-state initialisation and the frame-0 evaluation would start the character falling.
 """
 
 from __future__ import annotations
@@ -36,7 +39,13 @@ class WindowConfig:
     """Thresholds of the sit/lie detector and the margins of the crop."""
 
     margin_s: float = 2.0
-    """Seconds kept before the pose starts and after it ends."""
+    """Seconds kept before the pose starts and after it ends (at least; see ``upright_height_ratio``)."""
+    upright_height_ratio: float = 0.95
+    """A window starts and ends on an upright frame: pelvis at least this fraction of the standing
+    height and torso within ``upright_max_tilt_deg`` of vertical. If the margin lands mid-descent
+    (a slow lie-down), the start moves back to the last upright frame before it (the end forward)."""
+    upright_max_tilt_deg: float = 20.0
+    """Torso tilt limit of an upright frame."""
     min_hold_s: float = 1.0
     """A sit or lie pose must last this long to count as an interaction."""
     merge_gap_s: float = 1.0
@@ -131,8 +140,24 @@ def pose_labels(motion: Motion, config: WindowConfig = WindowConfig()) -> np.nda
     return labels
 
 
+def upright_frames(motion: Motion, config: WindowConfig = WindowConfig()) -> np.ndarray:
+    """Frames (T,) bool where the character stands or walks upright (see ``WindowConfig.upright_height_ratio``)."""
+    pelvis_z = smooth(motion.body_pos[:, PELVIS, 2], motion.fps, 0.2)
+    tilt = smooth(torso_tilt_deg(motion.body_pos), motion.fps, 0.2)
+    return (pelvis_z >= config.upright_height_ratio * STANDING_PELVIS_HEIGHT) & (tilt <= config.upright_max_tilt_deg)
+
+
+def _extend_to_upright(upright: np.ndarray, first: int, last: int) -> tuple[int, int]:
+    """Move ``first`` back to the last upright frame at or before it and ``last`` forward to the first
+    upright frame at or after it (unchanged where the clip has none on that side)."""
+    before = np.flatnonzero(upright[: first + 1])
+    after = np.flatnonzero(upright[last:])
+    return (int(before[-1]) if len(before) else first), (last + int(after[0]) if len(after) else last)
+
+
 def interaction_windows(motion: Motion, config: WindowConfig = WindowConfig()) -> list[Window]:
-    """Sit / lie windows of a clip, each from ``margin_s`` before the pose to ``margin_s`` after it ends.
+    """Sit / lie windows of a clip, each from ``margin_s`` before the pose to ``margin_s`` after it ends,
+    stretched to upright frames on both sides (:func:`upright_frames`).
 
     Runs of interaction frames closer than ``merge_gap_s`` are merged (a person
     sits on the edge, then lies back); a merged window is "lie" when it holds a
@@ -151,11 +176,12 @@ def interaction_windows(motion: Motion, config: WindowConfig = WindowConfig()) -
     if not merged:
         return [Window(0.0, float(motion.duration), "none")]
     windows = []
+    upright = upright_frames(motion, config)
+    margin = int(round(config.margin_s * motion.fps))
     for a, b in merged:
         kind = "lie" if np.any(labels[a:b] == POSE_LIE) else "sit"
-        start = max(0.0, a / motion.fps - config.margin_s)
-        end = min(motion.duration, (b - 1) / motion.fps + config.margin_s)
-        windows.append(Window(float(start), float(end), kind))
+        first, last = _extend_to_upright(upright, max(0, a - margin), min(motion.num_frames - 1, b - 1 + margin))
+        windows.append(Window(float(first / motion.fps), float(last / motion.fps), kind))
     # margins can make neighbouring windows overlap: fuse those
     fused = [windows[0]]
     for w in windows[1:]:

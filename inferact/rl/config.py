@@ -95,6 +95,12 @@ class PPOConfig:
     """Passes over each rollout batch."""
     learning_rate: float = 5e-5
     """Adam step size (ASE uses 2e-5 at minibatch 16384; larger MJX batches take a bit more)."""
+    learning_rate_end: float | None = None
+    """Step size reached after ``learning_rate_decay_timesteps`` env steps, linearly, and kept
+    after (None: constant ``learning_rate``). Counted in env steps, so a resumed run follows the same
+    schedule and a run stopped by ``--minutes`` ends where its env steps put it."""
+    learning_rate_decay_timesteps: int | None = None
+    """Env steps over which the step size falls to ``learning_rate_end`` (None: ``num_timesteps``)."""
     discount: float = 0.99
     """Reward discount gamma."""
     gae_lambda: float = 0.95
@@ -162,6 +168,10 @@ class PPOConfig:
         require(self.batch_size % self.num_minibatches == 0,
                 f"ppo num_envs*unroll_length={self.batch_size} is not divisible by num_minibatches={self.num_minibatches}; change one of them")
         require(self.learning_rate > 0, f"ppo learning_rate={self.learning_rate} must be > 0")
+        require(self.learning_rate_end is None or self.learning_rate_end > 0,
+                f"ppo learning_rate_end={self.learning_rate_end} must be > 0 or None (constant step size)")
+        require(self.learning_rate_decay_timesteps is None or int(self.learning_rate_decay_timesteps) >= 1,
+                f"ppo learning_rate_decay_timesteps={self.learning_rate_decay_timesteps} must be a positive integer or None (num_timesteps)")
         require(0.0 <= self.discount <= 1.0, f"ppo discount={self.discount} must be in [0, 1]")
         require(0.0 <= self.gae_lambda <= 1.0, f"ppo gae_lambda={self.gae_lambda} must be in [0, 1]")
         require(self.clip_epsilon > 0, f"ppo clip_epsilon={self.clip_epsilon} must be > 0")
@@ -201,6 +211,40 @@ class PPOConfig:
         return dataclasses.replace(self, **changes)
 
 
+@dataclass(frozen=True)
+class WarmStartConfig:
+    """The supervised fit of the policy mean to the reference-PD controller before PPO (fresh runs
+    only; see :mod:`inferact.rl.warm_start` for why)."""
+
+    enabled: bool = True
+    """Fit before the first PPO iteration (False: start from the network's initialisation)."""
+    num_envs: int = 256
+    """Envs stepping the reference-PD controller to collect states."""
+    steps: int = 32
+    """Control steps per env (envs that end reset with reference-state init, as in training)."""
+    sgd_steps: int = 400
+    """Adam steps of the regression."""
+    minibatch_size: int = 1024
+    """Samples per regression step."""
+    learning_rate: float = 1e-3
+    """Adam step size of the regression."""
+
+    def validate(self) -> None:
+        """Raise :class:`InferactError` for values that cannot run."""
+        for name in ("num_envs", "steps", "sgd_steps", "minibatch_size"):
+            require(int(getattr(self, name)) >= 1, f"warm_start {name}={getattr(self, name)} must be a positive integer")
+        require(self.learning_rate > 0, f"warm_start learning_rate={self.learning_rate} must be > 0")
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> "WarmStartConfig":
+        """Inverse of ``dataclasses.asdict``; None (a run folder written before the warm start existed,
+        so trained without it) gives a disabled one."""
+        if values is None:
+            return cls(enabled=False)
+        _check_keys(cls, values, "warm_start")
+        return cls(**values)
+
+
 def _check_keys(cls, values: dict, what: str) -> None:
     known = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - known)
@@ -232,10 +276,13 @@ def paper_config(**changes) -> PPOConfig:
 
 def cpu_config(**changes) -> PPOConfig:
     """Real learning on a few CPU cores over the native MuJoCo backend: the paper's networks, 256 envs
-    x 32 steps = 8192 samples per iteration, 4 minibatches of 2048, 5 epochs; a larger step size than
-    the GPU preset's for the 32x smaller batch."""
+    x 32 steps = 8192 samples per iteration, 4 minibatches of 2048, 2 epochs; a larger step size than
+    the GPU preset's for the 32x smaller batch. Two epochs, not five: on 2 cores the update is
+    compute-bound (about 0.37 s per epoch of the paper's networks at 8192 samples, against 0.9 s for
+    the rollout), so 5 epochs give 2.9k samples/s and 2 give 4.9k; on proc:sit:0.45 without the warm
+    start both reached the same score at 12 minutes (0.34-0.35), the 2-epoch run on 1.6x the samples."""
     base = PPOConfig(
-        num_envs=256, unroll_length=32, num_minibatches=4, update_epochs=5,
+        num_envs=256, unroll_length=32, num_minibatches=4, update_epochs=2,
         learning_rate=2e-4, num_timesteps=50_000_000, log_interval=2, checkpoint_interval=10,
         network=NetworkConfig(),
     )

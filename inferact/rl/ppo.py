@@ -149,9 +149,21 @@ def _clip_by_norm(grads: Any, max_norm: float) -> tuple[Any, jax.Array]:
     return jax.tree_util.tree_map(lambda g: g * scale, grads), norm
 
 
+def learning_rate_schedule(config: PPOConfig) -> optax.Schedule:
+    """Step size by optimiser step: constant, or linear from ``learning_rate`` to ``learning_rate_end``
+    over ``learning_rate_decay_timesteps`` env steps (one iteration = epochs x minibatches steps)."""
+    if config.learning_rate_end is None:
+        return optax.constant_schedule(config.learning_rate)
+    decay = config.learning_rate_decay_timesteps or config.num_timesteps
+    steps_per_iteration = config.update_epochs * config.num_minibatches
+    transition = max(1, round(decay / config.batch_size * steps_per_iteration))
+    return optax.linear_schedule(config.learning_rate, config.learning_rate_end, transition)
+
+
 def make_optimizer(config: PPOConfig) -> optax.GradientTransformation:
-    """Adam over {policy, value}; gradient clipping is done per network before it."""
-    return optax.adam(config.learning_rate)
+    """Adam over {policy, value}; gradient clipping is done per network before it. The schedule's
+    step count lives in the optimiser state, so checkpoints carry it."""
+    return optax.adam(learning_rate_schedule(config))
 
 
 def init_train_state(env, networks: PPONetworks, config: PPOConfig) -> TrainState:
@@ -350,7 +362,8 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
           policy_params_fn: Callable[[int, ModelParams], None] | None = None,
           rollout_extras_fn: Callable[[Rollout], Any] | None = None,
           iteration_hook: Callable[[TrainState, Any, dict], TrainState] | None = None,
-          checkpoint_extras_fn: Callable[[TrainState], dict[str, Any]] | None = None) -> TrainResult:
+          checkpoint_extras_fn: Callable[[TrainState], dict[str, Any]] | None = None,
+          init_fn: Callable[[TrainState], TrainState] | None = None) -> TrainResult:
     """Train until ``config.num_iterations`` iterations are done (or ``max_train_seconds``).
 
     ``progress_fn(env_steps, metrics)`` is called every ``log_interval`` iterations with
@@ -361,6 +374,8 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
     ``checkpoint_extras_fn(train_state) -> {name: pytree}`` is stored in every checkpoint beside the
     train state (after the hook of that iteration), so state kept outside it resumes from the same
     iteration; load it with ``checkpoint.load_checkpoint(path, template, extra=name)``.
+    ``init_fn(train_state) -> train_state`` edits a fresh start's state once, before the first
+    iteration (e.g. :mod:`inferact.rl.warm_start`); a resumed run has it in its checkpoint already.
     """
     check_env(env, config)
     networks = make_ppo_networks(config.network, env.observation_size, env.action_size, config.obs_clip)
@@ -368,16 +383,20 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
     start = time.perf_counter()
     ts = init_train_state(env, networks, config)
     iteration_fn = make_training_iteration(env, networks, config, rollout_extras_fn)
-    if resume:
-        latest = ckpt.latest_checkpoint(checkpoint_dir)
-        if latest is not None:
-            # Checkpoints hold gathered host arrays; re-shard onto this run's mesh.
-            ts = sharding.place_train_state(ckpt.load_checkpoint(latest, ts), iteration_fn.mesh)
+    latest = ckpt.latest_checkpoint(checkpoint_dir) if resume else None
+    if latest is not None:
+        # Checkpoints hold gathered host arrays; re-shard onto this run's mesh.
+        ts = sharding.place_train_state(ckpt.load_checkpoint(latest, ts), iteration_fn.mesh)
+    elif init_fn is not None:
+        # fresh buffers again: the iteration donates its input (see init_train_state)
+        ts = jax.tree_util.tree_map(lambda x: jnp.array(x, copy=True),
+                                    sharding.place_train_state(init_fn(ts), iteration_fn.mesh))
     iteration = int(ts.step)
     result = TrainResult(train_state=ts, networks=networks, config=config)
     window: list[dict] = []
     compile_s = None
     window_start, window_iters = time.perf_counter(), 0
+    schedule, sgd_steps = learning_rate_schedule(config), config.update_epochs * config.num_minibatches
     while iteration < config.num_iterations:
         ts, metrics, extras = iteration_fn(ts)
         iteration += 1
@@ -398,6 +417,7 @@ def train(env, config: PPOConfig, progress_fn: Callable[[int, dict], None] | Non
             elapsed = time.perf_counter() - window_start
             summary.update(env_steps=float(env_steps), iteration=float(iteration), compile_s=float(compile_s),
                            wall_s=time.perf_counter() - start,
+                           learning_rate=float(schedule(iteration * sgd_steps)),
                            samples_per_s=window_iters * config.batch_size / elapsed if window_iters else float("nan"))
             result.metrics_history.append(summary)
             if progress_fn is not None:

@@ -43,6 +43,7 @@ def build_config(args) -> "TrackConfig":
             raise InferactError(f"--minutes must be > 0, got {args.minutes}")
         cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, max_train_seconds=60.0 * args.minutes))
     cfg.ppo.validate()
+    cfg.warm_start.validate()
     return cfg
 
 

@@ -12,6 +12,7 @@ import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,7 @@ from inferact.eval.tracking import EvalConfig, EvalReport, eval_env_config, eval
 from inferact.harness.tensorboard_log import write_events
 from inferact.motion.motion import Motion
 from inferact.rl import checkpoint as ckpt
-from inferact.rl.config import PPOConfig, preset as ppo_preset
+from inferact.rl.config import PPOConfig, WarmStartConfig, preset as ppo_preset
 from inferact.scene.types import Layout, ObjectSpec
 from inferact.sim.config import EnvConfig
 
@@ -52,6 +53,8 @@ class TrackConfig:
     """PPO settings (filled from ``preset`` by :func:`resolve_config`)."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Evaluation protocol."""
+    warm_start: WarmStartConfig = field(default_factory=WarmStartConfig)
+    """Fit of the fresh policy to the reference-PD controller before PPO (see inferact.rl.warm_start)."""
 
 
 def resolve_config(config: TrackConfig) -> TrackConfig:
@@ -66,6 +69,8 @@ def resolve_config(config: TrackConfig) -> TrackConfig:
         # outside XLA and takes 32.
         n = 32 if env.backend == "native" else 8
         ppo = ppo.replace(num_envs=n, unroll_length=8, num_minibatches=2, update_epochs=2, num_timesteps=n * 8 * 10)
+        config = dataclasses.replace(config, warm_start=dataclasses.replace(
+            config.warm_start, num_envs=n, steps=8, sgd_steps=100, minibatch_size=128))
     network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=len(builtin_objects()))
     return dataclasses.replace(config, env=env, ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
 
@@ -194,6 +199,7 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
 
     from inferact.rl.networks import make_ppo_networks
     from inferact.rl.ppo import train
+    from inferact.rl.warm_start import warm_start_init_fn
 
     cfg = st.config
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -239,7 +245,8 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
             run_eval(env_steps, it, params)
 
     result = train(env, cfg.ppo, progress_fn=progress_fn, checkpoint_dir=run_dir / "checkpoints", resume=resume,
-                   policy_params_fn=policy_params_fn)
+                   policy_params_fn=policy_params_fn,
+                   init_fn=warm_start_init_fn(env, networks, cfg.warm_start, cfg.ppo, partial(_append_jsonl, metrics_path)))
     bar.close()
     iteration = int(jax.device_get(result.train_state.step))
     env_steps = iteration * cfg.ppo.batch_size
@@ -264,7 +271,8 @@ def truncate_metrics(metrics_path: Path, checkpoint: Path | None, train_seconds:
     if not records:
         return train_seconds
     step = 0 if checkpoint is None else int(checkpoint.name.split("_")[1])
-    kept = [r for r in records if int(r.get("iteration", 0)) <= step]
+    # without a checkpoint the run starts afresh, warm start included
+    kept = [r for r in records if int(r.get("iteration", 0)) <= step and (checkpoint is not None or r.get("kind") != "warm_start")]
     if len(kept) != len(records):
         atomic_write_text(metrics_path, "".join(json.dumps(r) + "\n" for r in kept))
     times = [r["train_seconds"] for r in kept if "train_seconds" in r]
@@ -375,6 +383,7 @@ def config_from_dict(d: dict) -> TrackConfig:
     d = dict(d)
     env = env_config_from_dict(d.pop("env"))
     return TrackConfig(
-        **{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d["ppo"]), "eval": EvalConfig(**d["eval"])},
+        **{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d["ppo"]), "eval": EvalConfig(**d["eval"]),
+           "warm_start": WarmStartConfig.from_dict(d.get("warm_start"))},
         env=env,
     )
