@@ -79,6 +79,9 @@ def test_table1_methods_share_the_controller_initialisation(tmp_path, preset):
     assert all(n == first for n in networks.values()), networks
     assert len({cfg.ppo.seed for cfg in configs.values()}) == 1
     assert len({(cfg.ppo.num_envs, cfg.ppo.learning_rate, cfg.ppo.num_timesteps) for cfg in configs.values()}) == 1
+    # and the same warm start onto the reference-PD controller
+    assert all(cfg.warm_start == first_cfg.warm_start and cfg.warm_start.enabled
+               for first_cfg in [configs["summon_physics"]] for cfg in configs.values())
 
 
 def test_multi_object_motion_gets_a_slot_per_pose_cluster():

@@ -245,6 +245,10 @@ class WarmStartConfig:
         return cls(**values)
 
 
+SMOKE_WARM_START = {"num_envs": 8, "steps": 8, "sgd_steps": 50, "minibatch_size": 64}
+"""The warm start's sizes in the smoke preset of both the tracker and the dual loop (seconds on a CPU)."""
+
+
 def _check_keys(cls, values: dict, what: str) -> None:
     known = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - known)

@@ -23,7 +23,7 @@ from inferact.eval.tracking import EvalConfig, EvalReport, eval_env_config, eval
 from inferact.harness.tensorboard_log import write_events
 from inferact.motion.motion import Motion
 from inferact.rl import checkpoint as ckpt
-from inferact.rl.config import PPOConfig, WarmStartConfig, preset as ppo_preset
+from inferact.rl.config import SMOKE_WARM_START, PPOConfig, WarmStartConfig, preset as ppo_preset
 from inferact.scene.types import Layout, ObjectSpec
 from inferact.sim.config import EnvConfig
 
@@ -69,8 +69,7 @@ def resolve_config(config: TrackConfig) -> TrackConfig:
         # outside XLA and takes 32.
         n = 32 if env.backend == "native" else 8
         ppo = ppo.replace(num_envs=n, unroll_length=8, num_minibatches=2, update_epochs=2, num_timesteps=n * 8 * 10)
-        config = dataclasses.replace(config, warm_start=dataclasses.replace(
-            config.warm_start, num_envs=n, steps=8, sgd_steps=100, minibatch_size=128))
+        config = dataclasses.replace(config, warm_start=dataclasses.replace(config.warm_start, **SMOKE_WARM_START))
     network = dataclasses.replace(ppo.network, num_slots=config.env.num_slots, num_objects=len(builtin_objects()))
     return dataclasses.replace(config, env=env, ppo=dataclasses.replace(ppo, seed=config.seed, network=network))
 
