@@ -3,7 +3,9 @@
 Used to give the tracker a correctly placed object for a real clip (issue 3's learning
 targets) without hand-tuning per clip: the support top is the contact frames' pelvis
 sphere bottom, the seat sits under the pelvis with its back behind it, a bed lies along
-the body. Everything is derived from the motion's own frames.
+the body, slid sideways where it would cut the legs of the frames the person is not lying
+in (a catalogue bed is wider than the real one the person stood or sat beside). Everything is
+derived from the motion's own frames.
 """
 
 from __future__ import annotations
@@ -110,6 +112,73 @@ def place_for_support(spec: ObjectSpec, support: ImpliedSupport, back_margin: fl
     return Placement(float(origin[0]), float(origin[1]), yaw)
 
 
+LEG_CLEARANCE = 0.02
+"""Gap (metres) kept between a leg and the side of a bed."""
+BODY_INSET = 0.05
+"""A slid bed keeps the lying pelvis and head at least this far (metres) inside its long sides."""
+_LEGS = [(sk.BODY_NAMES.index(f"{side}_shin"), sk.BODY_NAMES.index(f"{side}_foot")) for side in ("right", "left")]
+_FOOT_REACH = 0.14  # the foot box reaches 0.134 m ahead of the ankle (skeleton: offset 0.045 + half length 0.0885)
+_FOOT_DEPTH = 0.05  # ... and 0.05 m below it
+_SHIN_RADIUS = 0.05
+
+
+def _leg_points(motion: Motion, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points (N, 3) along both legs in ``frames``, and how far each reaches sideways and down (N,)."""
+    pts, reach, depth = [], [], []
+    for knee_id, ankle_id in _LEGS:
+        knee, ankle = motion.body_pos[frames, knee_id], motion.body_pos[frames, ankle_id]
+        for point, r, d in ((knee, _SHIN_RADIUS, _SHIN_RADIUS), ((knee + ankle) / 2, _SHIN_RADIUS, _SHIN_RADIUS),
+                            (ankle, _FOOT_REACH, _FOOT_DEPTH)):
+            pts.append(point)
+            reach.append(np.full(len(point), r))
+            depth.append(np.full(len(point), d))
+    return np.concatenate(pts), np.concatenate(reach), np.concatenate(depth)
+
+
+def legs_inside(spec: ObjectSpec, placement: Placement, motion: Motion, frames: np.ndarray, clearance: float = 0.0):
+    """(mask (N,) of leg points of ``frames`` inside the support box grown by ``clearance`` sideways,
+    their y in the box frame (N,), and their sideways reach (N,))."""
+    box = support_box(spec)
+    pts, reach, depth = _leg_points(motion, np.asarray(frames, bool))
+    local = _in_box_frame(pts[:, :2], placement, box)
+    inside = ((np.abs(local[:, 0]) < box.half_size[0] + reach) & (pts[:, 2] - depth < spec.support_height)
+              & (np.abs(local[:, 1]) < box.half_size[1] + reach + clearance))
+    return inside, local[:, 1], reach
+
+
+def _in_box_frame(points_xy: np.ndarray, placement: Placement, box: Box) -> np.ndarray:
+    """World xy (N, 2) in the frame of an object's box (origin at the box centre)."""
+    local = (points_xy - [placement.x, placement.y]) @ np.array(
+        [[np.cos(placement.yaw), -np.sin(placement.yaw)], [np.sin(placement.yaw), np.cos(placement.yaw)]])
+    return local - np.asarray(box.center[:2])
+
+
+def clear_legs(spec: ObjectSpec, placement: Placement, motion: Motion, lie_frames: np.ndarray) -> Placement:
+    """``placement`` of a bed slid along its width so that the legs of every frame outside ``lie_frames``
+    (standing beside it, sitting on its edge) stay out of its support box, as far as the pelvis and head
+    of ``lie_frames`` stay ``BODY_INSET`` inside it.
+
+    Without this, a reference-state start next to the bed begins with a foot 8-13 cm inside the
+    mattress (lie_down, lie_down_2), and the first physics step kicks the character over."""
+    lying = np.asarray(lie_frames, bool)
+    hit, y, reach = legs_inside(spec, placement, motion, ~lying, LEG_CLEARANCE)
+    if not hit.any():
+        return placement
+    box = support_box(spec)
+    need = box.half_size[1] + reach + LEG_CLEARANCE
+    below = hit & (y < 0)  # legs on the box's -y side push it towards +y, and the reverse
+    if below.sum() >= (hit & ~below).sum():
+        shift = float(np.max(need[below] + y[below]))
+    else:
+        shift = -float(np.max(need[hit & ~below] - y[hit & ~below]))
+    body = np.concatenate([motion.body_pos[lying, 0, :2], motion.body_pos[lying, sk.BODY_NAMES.index("head"), :2]])
+    body_y = _in_box_frame(body, placement, box)[:, 1]
+    limit = box.half_size[1] - BODY_INSET
+    shift = float(np.clip(shift, np.max(body_y) - limit, np.min(body_y) + limit)) if len(body_y) else shift
+    dx, dy = _rotate(np.array([0.0, shift]), placement.yaw)
+    return Placement(placement.x + float(dx), placement.y + float(dy), placement.yaw)
+
+
 def best_object_for(support: ImpliedSupport, objects: tuple[ObjectSpec, ...], categories: tuple[str, ...]) -> ObjectSpec:
     """The object of one of ``categories`` whose support height is closest to the motion's."""
     pool = [o for o in objects if o.category in categories]
@@ -123,4 +192,7 @@ def implied_layout(motion: Motion, frames: np.ndarray, kind: str, objects: tuple
     support = implied_support(motion, frames, kind)
     categories = ("chair",) if kind == "sit" else ("bed",)
     spec = best_object_for(support, objects, categories)
-    return Layout((Slot(spec.name, place_for_support(spec, support)),)), support
+    placement = place_for_support(spec, support)
+    if kind == "lie":
+        placement = clear_legs(spec, placement, motion, frames)
+    return Layout((Slot(spec.name, placement),)), support
