@@ -281,10 +281,10 @@ def paper_config(**changes) -> PPOConfig:
 def cpu_config(**changes) -> PPOConfig:
     """Real learning on a few CPU cores over the native MuJoCo backend: the paper's networks, 256 envs
     x 32 steps = 8192 samples per iteration, 4 minibatches of 2048, 2 epochs; a larger step size than
-    the GPU preset's for the 32x smaller batch. Two epochs, not five: on 2 cores the update is
-    compute-bound (about 0.37 s per epoch of the paper's networks at 8192 samples, against 0.9 s for
-    the rollout), so 5 epochs give 2.9k samples/s and 2 give 4.9k; on proc:sit:0.45 without the warm
-    start both reached the same score at 12 minutes (0.34-0.35), the 2-epoch run on 1.6x the samples."""
+    the GPU preset's for the 32x smaller batch. Two epochs, not five: on 2 cores the update of the
+    paper's networks is compute-bound, so training runs at about 3k samples/s with 5 epochs and 5-6k
+    with 2 (results/README.md); on proc:sit:0.45 without the warm start both reached the same score at
+    12 minutes (0.34-0.35), the 2-epoch run on 1.6x the samples."""
     base = PPOConfig(
         num_envs=256, unroll_length=32, num_minibatches=4, update_epochs=2,
         learning_rate=2e-4, num_timesteps=50_000_000, log_interval=2, checkpoint_interval=10,
