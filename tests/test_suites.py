@@ -132,9 +132,13 @@ def test_killed_tracker_run_resumes_from_its_checkpoint(tmp_path):
     final = _train_records(out / "metrics.jsonl")
     # every iteration logged once: records after the resumed checkpoint were dropped, then redone
     assert final == list(range(1, 41)), final
+    records = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines() if line.strip()]
+    assert [r["kind"] for r in records].count("warm_start") == 1  # the resumed call does not warm-start again
     # the rerun continued from a saved checkpoint (not from iteration 1): the records up to it are the killed run's own
     before_lines = [line for line in before_text.splitlines() if line.strip()]
     kept = [line for line in (out / "metrics.jsonl").read_text().splitlines() if line in before_lines]
+    assert json.loads(kept[0])["kind"] == "warm_start"  # once, from the first call: the rerun resumed, not restarted
+    kept = kept[1:]
     assert kept and len(kept) in saved and len(kept) <= max(saved), (saved, before, len(kept))
     assert json.loads((out / "train_state.json").read_text())["iteration"] == 40
     assert json.loads((out / "summary.json").read_text())["finished"]
