@@ -26,14 +26,10 @@ from inferact.rl.config import PPOConfig, WarmStartConfig
 from inferact.rl.networks import ModelParams, PPONetworks
 from inferact.rl.normalizer import update_normalizer
 
-_MID = jnp.asarray((sk.DOF_HIGH + sk.DOF_LOW) / 2, jnp.float32)
-_HALF = jnp.asarray((sk.DOF_HIGH - sk.DOF_LOW) / 2, jnp.float32)
-
-
 def reference_action(env, state) -> jax.Array:
     """The action whose PD target is the reference pose one control step ahead (the pose s^R shows)."""
     ref = sample_frame(env.library, state.info["motion_id"], state.info["ref_time"] + env.dt)
-    return jnp.clip((ref.qpos[7:] - _MID) / _HALF, -1.0, 1.0)
+    return jnp.clip(sk.target_to_action(ref.qpos[7:]), -1.0, 1.0).astype(jnp.float32)
 
 
 def collect_reference_pd(env, num_envs: int, steps: int, key: jax.Array) -> tuple[jax.Array, jax.Array]:
