@@ -1,11 +1,13 @@
 """The layout a motion implies: where its support must be, and the catalogue object that fits.
 
 Used to give the tracker a correctly placed object for a real clip (issue 3's learning
-targets) without hand-tuning per clip: the support top is the contact frames' pelvis
-sphere bottom, the seat sits under the pelvis with its back behind it, a bed lies along
-the body, slid sideways where it would cut the legs of the frames the person is not lying
-in (a catalogue bed is wider than the real one the person stood or sat beside). Everything is
-derived from the motion's own frames.
+targets) without hand-tuning per clip. A seat faces the way the person faces, under the pelvis;
+of all chairs and of slides along that heading, the one whose boxes the sitting frames' body touches
+without going into is taken (``fit_seat``: a person leaning back in a reclining armchair would
+otherwise have the torso through a catalogue chair's upright back). A bed's top is the lying
+frames' pelvis sphere bottom; it lies along the body, slid sideways where it would cut the legs of
+the frames the person is not lying in (a catalogue bed is wider than the real one the person stood
+or sat beside). Everything is derived from the motion's own frames.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 from inferact.character import skeleton as sk
 from inferact.errors import InferactError
 from inferact.motion.motion import Motion
+from inferact.scene.reference_clearance import character_spheres, deepest_penetration
 from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
 
 
@@ -187,12 +190,56 @@ def best_object_for(support: ImpliedSupport, objects: tuple[ObjectSpec, ...], ca
     return min(pool, key=lambda o: abs(o.support_height - support.support_height))
 
 
+SEAT_SLIDES = np.round(np.arange(-0.30, 0.1001, 0.01), 3)
+"""Slides (metres, along the sitter's heading) of a seat from ``place_for_support``'s placement that
+``fit_seat`` tries: from 0.30 m back (a reclined back needs the backrest far behind the pelvis)
+to 0.10 m forward."""
+SEAT_PELVIS_INSET = 0.05
+"""A slid seat keeps the pelvis centre at least this far (metres) inside its front and back edges."""
+_FIT_FRAMES = 120  # frames of the fit, evenly spaced over the sitting frames (cost: about a second)
+
+
+def fit_seat(motion: Motion, frames: np.ndarray, support: ImpliedSupport,
+             objects: tuple[ObjectSpec, ...]) -> tuple[ObjectSpec, Placement, float]:
+    """The chair and placement whose boxes the body of the sitting ``frames`` touches but does not enter.
+
+    Each chair starts at ``place_for_support`` and slides along the heading by ``SEAT_SLIDES`` while
+    the pelvis stays over its seat. The cost is the median over frames of the deepest penetration's
+    magnitude (``reference_clearance``: positive inside an object, negative a gap to it), so a seat
+    too high, a seat too low and a backrest through the back all cost, plus its 90th percentile
+    where that is inside: a start in a pose 1 cm inside a box is kicked, one 1 cm above drops onto
+    it (armchair: chair_kitchen at +1.0 cm in a tenth of its frames lost to chair_dining at +0.0).
+    The chair the body rests on scores near zero. Returns (chair, placement, cost in metres)."""
+    chairs = [o for o in objects if o.category == "chair"]
+    if not chairs:
+        raise InferactError("no object of category chair in the object set")
+    idx = np.flatnonzero(np.asarray(frames, bool))
+    idx = idx[np.linspace(0, len(idx) - 1, min(len(idx), _FIT_FRAMES)).round().astype(int)]
+    centres, radii = character_spheres(motion.qpos[idx])
+    best = None
+    for spec in chairs:
+        base, seat = place_for_support(spec, support), support_box(spec)
+        pelvis_y = _in_box_frame(np.array([[support.x, support.y]]), base, seat)[0, 1]
+        for slide in SEAT_SLIDES:
+            if abs(pelvis_y - slide) > seat.half_size[1] - SEAT_PELVIS_INSET:  # pelvis off the seat
+                continue
+            dx, dy = _rotate(np.array([0.0, slide]), base.yaw)
+            placement = Placement(base.x + float(dx), base.y + float(dy), base.yaw)
+            depth = deepest_penetration(spec, placement, centres, radii)
+            cost = float(np.median(np.abs(depth)) + max(0.0, np.percentile(depth, 90)))
+            if best is None or cost < best[2]:
+                best = (spec, placement, cost)
+    if best is None:
+        raise InferactError(f"motion {motion.name!r}: no chair's seat reaches under its pelvis; add a deeper chair to the object set")
+    return best
+
+
 def implied_layout(motion: Motion, frames: np.ndarray, kind: str, objects: tuple[ObjectSpec, ...]) -> tuple[Layout, ImpliedSupport]:
-    """One-slot layout with the best-fitting chair (sit) or bed (lie), placed where the motion implies."""
+    """One-slot layout with the best-fitting chair (sit: ``fit_seat``) or bed (lie), placed where the motion implies."""
     support = implied_support(motion, frames, kind)
-    categories = ("chair",) if kind == "sit" else ("bed",)
-    spec = best_object_for(support, objects, categories)
-    placement = place_for_support(spec, support)
-    if kind == "lie":
-        placement = clear_legs(spec, placement, motion, frames)
+    if kind == "sit":
+        spec, placement, _ = fit_seat(motion, frames, support, objects)
+    else:
+        spec = best_object_for(support, objects, ("bed",))
+        placement = clear_legs(spec, place_for_support(spec, support), motion, frames)
     return Layout((Slot(spec.name, placement),)), support
