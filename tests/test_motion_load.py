@@ -115,17 +115,50 @@ def test_hinge_conversion_handles_hip_flexion_past_90_degrees():
     assert np.abs(np.diff(conv.dof, axis=0)).max() < 0.2  # continuous
 
 
-def test_out_of_range_angles_are_reported_and_clipped_only_on_request():
+def test_out_of_range_angles_are_reported_and_kept_exact_only_on_request():
     qpos = smooth_qpos(60, 30.0)
     knee = sk.DOF_NAMES.index("left_knee")
     qpos[10:20, 7 + knee] = -0.3  # knees do not bend backwards
     local = ase.local_rotations_from_qpos(qpos)
-    kept = ase.hinges_from_local_rotations(local)
+    kept = ase.hinges_from_local_rotations(local, ranges="exact")
     assert kept.out_of_range_frames == 10 and kept.worst_dof == "left_knee" and not kept.clipped
     assert np.isclose(kept.dof[15, knee], -0.3)
-    clipped = ase.hinges_from_local_rotations(local, clip_to_range=True)
-    assert clipped.clipped and clipped.out_of_range_frames == 10
-    assert np.all(clipped.dof >= sk.DOF_LOW - 1e-12) and np.all(clipped.dof <= sk.DOF_HIGH + 1e-12)
+    for mode in ("fit", "clip"):  # a single hinge's closest in-range rotation is its clipped angle
+        conv = ase.hinges_from_local_rotations(local, ranges=mode)
+        assert conv.clipped and conv.out_of_range_frames == 10
+        assert np.all(conv.dof >= sk.DOF_LOW - 1e-12) and np.all(conv.dof <= sk.DOF_HIGH + 1e-12)
+        assert np.isclose(conv.dof[15, knee], 0.0)
+    with pytest.raises(InferactError, match="joint-range mode"):
+        ase.hinges_from_local_rotations(local, ranges="bogus")
+
+
+def test_a_hip_past_its_range_near_gimbal_lock_is_fitted_by_an_equivalent_in_range_pose():
+    """A flexed hip (y near -90 deg) with x past its limit: x and z trade off there, so an in-range
+    pose puts the foot where the exact one does, where clipping x alone moves it by decimetres
+    (lie_down's lying hips). The fitted track stays continuous."""
+    from inferact.character.kinematics import forward_kinematics
+
+    qpos = smooth_qpos(60, 30.0)
+    hip = [sk.DOF_NAMES.index(f"right_hip_{a}") for a in "xyz"]
+    qpos[:, 7 + hip[0]] = np.linspace(-0.9, -1.4, 60)  # range -60..15 deg: past it from frame ~10
+    qpos[:, 7 + hip[1]] = -1.45
+    qpos[:, 7 + hip[2]] = np.linspace(0.2, -0.2, 60)
+    local = ase.local_rotations_from_qpos(qpos)
+    foot = sk.BODY_NAMES.index("right_foot")
+    exact_foot = forward_kinematics(qpos)[0][:, foot]
+
+    def foot_error(mode):
+        conv = ase.hinges_from_local_rotations(local, ranges=mode)
+        q = qpos.copy()
+        q[:, 7:] = conv.dof
+        return conv, np.linalg.norm(forward_kinematics(q)[0][:, foot] - exact_foot, axis=-1)
+
+    fitted, fit_err = foot_error("fit")
+    _, clip_err = foot_error("clip")
+    assert fitted.out_of_range_frames > 30
+    assert np.all(fitted.dof >= sk.DOF_LOW - 1e-9) and np.all(fitted.dof <= sk.DOF_HIGH + 1e-9)
+    assert fit_err.max() < 0.03 and clip_err.max() > 0.1, (fit_err.max(), clip_err.max())
+    assert np.abs(np.diff(fitted.dof[:, hip], axis=0)).max() < 0.1  # continuous
 
 
 def test_synthetic_ase_file_loads_exactly_with_ground_offset(tmp_path):
@@ -193,8 +226,12 @@ def real_clips(shared_data):
 
 
 def test_export_reproduces_file_forward_kinematics(real_clips, tmp_path):
-    """Acceptance: for every clip, exported body_pos == the file's own FK at the export times, ground-corrected."""
-    for name, (path, motion, report) in real_clips.items():
+    """Acceptance: for every clip, exported body_pos == the file's own FK at the export times, ground-corrected
+    (``ranges="exact"``). With the default in-range fit, the clips whose hips leave their ranges (chair_mo,
+    lie_down, lie_down_2) stay within 1 cm of it on average and 25 cm at worst: chair_mo sits with its
+    thighs spread 20 deg past the hip abduction limit, which no in-range pose reaches (20 cm at a foot)."""
+    for name, (path, fitted, fitted_report) in real_clips.items():
+        motion, report = load_motion_report(path, fps=30.0, ranges="exact")
         out = tmp_path / f"{name}.npz"
         save_npz(motion, out)
         with np.load(out) as data:
@@ -213,6 +250,9 @@ def test_export_reproduces_file_forward_kinematics(real_clips, tmp_path):
         P[..., 2] -= numpy_lowest_foot(P, G)
         err = np.linalg.norm(P - body_pos, axis=-1)
         assert err.mean() < 0.01 and err.max() < 0.03, (name, err.mean(), err.max())
+        fit_err = np.linalg.norm(P - fitted.body_pos + [0, 0, fitted_report.ground_offset - report.ground_offset], axis=-1)
+        assert fit_err.mean() < 0.01 and fit_err.max() < 0.25, (name, fit_err.mean(), fit_err.max())
+        assert fitted_report.clipped == (report.out_of_range_frames > 0)
         assert np.isclose(report.ground_offset, -numpy_lowest_foot(*numpy_fk(local[idx], root[idx], offsets)), atol=1e-4)
 
 

@@ -125,8 +125,10 @@ class HingeConversion:
     """Largest range violation of the exact angles (radians)."""
     worst_dof: str
     """Name of the hinge with the largest violation ("" when none)."""
+    exact: np.ndarray
+    """(T, 28) the exact angles before any fit or clip (the file's own pose: its FK defines the floor)."""
     clipped: bool
-    """True when the out-of-range angles were clipped (then FK no longer matches the file exactly)."""
+    """True when out-of-range angles were fitted or clipped to the ranges (then FK no longer matches the file exactly)."""
 
 
 def _choose_euler_branch(first: np.ndarray, second: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -165,7 +167,45 @@ def _unwrap_around_range(angles: np.ndarray, low: np.ndarray, high: np.ndarray) 
     return centre + rot.wrap_angle(np.unwrap(angles, axis=0) - centre)
 
 
-def hinges_from_local_rotations(local_rotation: np.ndarray, clip_to_range: bool = False) -> HingeConversion:
+RANGE_MODES = ("fit", "exact", "clip")
+"""How hinge angles outside the humanoid's joint ranges are treated (``hinges_from_local_rotations``)."""
+FIT_SMOOTHNESS = 0.05
+"""Weight of the frame-to-frame angle change against the rotation error in ``fit_ball_joint_tracks``:
+small, so it only picks among near-equal poses (near gimbal lock x and z trade off freely)."""
+_FIT_STEP, _FIT_ITERS, _FIT_TOL = 0.3, 2000, 1e-6
+
+
+def fit_ball_joint_tracks(target: np.ndarray, init: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """In-range XYZ angle tracks (J, T, 3) whose rotations come closest to ``target`` (J, T, 3, 3).
+
+    Maximises sum_t tr(R(a_t)^T T_t) - FIT_SMOOTHNESS * sum_t |a_t - a_{t-1}|^2 by projected gradient
+    ascent inside the box ``low`` .. ``high`` (J, 3), from ``init`` (the exact angles, clipped). The
+    rotation term is the Frobenius fit; the small smoothness term keeps the track continuous where
+    the fit is flat (a hip near gimbal lock, where the exact decomposition flips by 2 rad a frame).
+    """
+    low, high = low[:, None], high[:, None]
+    a = np.clip(init, low, high)
+    # derivative of a basic rotation: the same rotation a quarter turn further, less its fixed axis
+    fixed = [np.diag(v) for v in np.eye(3)]
+    basic = (rot.rot_x, rot.rot_y, rot.rot_z)
+    for _ in range(_FIT_ITERS):
+        r = [f(a[..., k]) for k, f in enumerate(basic)]
+        d = [f(a[..., k] + np.pi / 2) - fixed[k] for k, f in enumerate(basic)]
+        grad = np.stack([np.einsum("...ij,...ij->...", d[0] @ r[1] @ r[2], target),
+                         np.einsum("...ij,...ij->...", r[0] @ d[1] @ r[2], target),
+                         np.einsum("...ij,...ij->...", r[0] @ r[1] @ d[2], target)], -1)
+        lap = np.zeros_like(a)
+        lap[:, 1:] += a[:, 1:] - a[:, :-1]
+        lap[:, :-1] += a[:, :-1] - a[:, 1:]
+        nxt = np.clip(a + _FIT_STEP * (grad - 2 * FIT_SMOOTHNESS * lap), low, high)
+        done = np.abs(nxt - a).max() < _FIT_TOL
+        a = nxt
+        if done:
+            break
+    return a
+
+
+def hinges_from_local_rotations(local_rotation: np.ndarray, ranges: str = "fit") -> HingeConversion:
     """Convert local xyzw rotations (T, 15, 4) of the humanoid's bodies to its 28 hinge angles.
 
     3-DoF joints: exact intrinsic XYZ Euler angles (R = Rx Ry Rz), choosing the
@@ -174,12 +214,20 @@ def hinges_from_local_rotations(local_rotation: np.ndarray, clip_to_range: bool 
     the local rotation in the Frobenius norm (it gives a smaller FK error than the
     swing-twist angle on the reference clips). Angles are unwrapped over time.
 
-    Real captures do leave the model's ranges (seated hips near gimbal lock reach
-    ~90 degrees past the hip x/z limits); clipping those moves the feet by ~20 cm,
-    so by default the exact angles are kept (MuJoCo FK does not care; the
-    simulator's limits act once the motion is tracked) and the violation is only
-    reported. ``clip_to_range=True`` clips instead.
+    Real captures do leave the model's ranges (seated and lying hips near gimbal lock
+    reach ~90 degrees past the hip x/z limits). The simulated character cannot follow
+    them there: a reference-state start beyond a limit is pushed back by the limit in
+    the first step (lie_down: the right foot 22 cm off the reference). ``ranges``:
+
+    * ``"fit"`` (default): every 3-DoF joint that leaves its range gets the in-range
+      track closest to its rotations (``fit_ball_joint_tracks``), and 1-DoF joints are
+      clipped (for one hinge the nearest in-range angle is the closest rotation). On
+      lie_down the feet then stay within 6 cm of the exact clip (2.9 cm in 90 % of frames);
+    * ``"clip"``: every angle clipped to its range (the feet move ~22 cm on lie_down);
+    * ``"exact"``: the exact angles, kept; the violation is only reported.
     """
+    if ranges not in RANGE_MODES:
+        raise InferactError(f"unknown joint-range mode {ranges!r}; use one of {', '.join(RANGE_MODES)}")
     T = local_rotation.shape[0]
     mats = rot.quat_to_matrix(local_rotation)
     dof = np.zeros((T, sk.NUM_DOF))
@@ -194,12 +242,26 @@ def hinges_from_local_rotations(local_rotation: np.ndarray, clip_to_range: bool 
         dof[:, first : first + count] = _unwrap_around_range(angles, lo, hi)
     viol = np.maximum(sk.DOF_LOW - dof, 0) + np.maximum(dof - sk.DOF_HIGH, 0)
     outside = viol > 1e-6
+    exact = dof
+    if ranges == "clip":
+        dof = np.clip(dof, sk.DOF_LOW, sk.DOF_HIGH)
+    elif ranges == "fit" and outside.any():
+        dof = np.clip(dof, sk.DOF_LOW, sk.DOF_HIGH)
+        balls = [(body, first) for body, first, count in sk.JOINT_BODIES
+                 if count == 3 and outside[:, first : first + 3].any()]
+        if balls:
+            cols = np.array([np.arange(first, first + 3) for _, first in balls])  # (J, 3)
+            target = np.stack([mats[:, body] for body, _ in balls])
+            fitted = fit_ball_joint_tracks(target, np.stack([exact[:, c] for c in cols]), sk.DOF_LOW[cols], sk.DOF_HIGH[cols])
+            for j, c in enumerate(cols):
+                dof[:, c] = fitted[j]
     return HingeConversion(
-        dof=np.clip(dof, sk.DOF_LOW, sk.DOF_HIGH) if clip_to_range else dof,
+        dof=dof,
         out_of_range_frames=int(np.any(outside, axis=1).sum()),
         max_violation=float(viol.max(initial=0.0)),
         worst_dof=sk.DOF_NAMES[int(np.argmax(viol.max(axis=0)))] if outside.any() else "",
-        clipped=bool(clip_to_range and outside.any()),
+        exact=exact,
+        clipped=bool(ranges != "exact" and outside.any()),
     )
 
 

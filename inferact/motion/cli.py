@@ -56,8 +56,9 @@ def register(subparsers) -> None:
     export.add_argument("--end", type=float, default=None, metavar="E", help="keep up to E seconds")
     export.add_argument("--crop", choices=("auto",), default=None,
                         help="'auto': keep the first detected sit/lie window (2 s margins)")
-    export.add_argument("--clip-ranges", action="store_true",
-                        help="clip hinge angles to the joint ranges (default: keep the exact angles and warn)")
+    export.add_argument("--ranges", choices=("fit", "exact", "clip"), default="fit",
+                        help="hinge angles outside the joint ranges: 'fit' the closest in-range rotations (default), "
+                             "keep them 'exact' (the simulated character cannot reach them), or 'clip' each angle")
     add_force_option(export, "an existing OUT.npz")
     export.set_defaults(func=cmd_export)
 
@@ -141,7 +142,7 @@ def cmd_export(args) -> int:
     check_output_file(args.out, "--out", suffixes=(".npz",), force=args.force)  # np.savez would append .npz silently
     motion, report = load_motion_spec_report(
         check_motion_spec(args.file, "FILE"), fps=args.fps, start=args.start, end=args.end, crop=args.crop,
-        clip_to_range=args.clip_ranges
+        ranges=args.ranges
     )
     _warn(report)
     save_npz_atomic(motion, args.out)

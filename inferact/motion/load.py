@@ -57,7 +57,7 @@ class LoadReport:
     max_range_violation_deg: float = 0.0
     worst_dof: str = ""
     clipped: bool = False
-    """True when out-of-range angles were clipped to the ranges."""
+    """True when out-of-range angles were fitted or clipped to the ranges (``ranges`` "fit" or "clip")."""
     windows: list[Window] = field(default_factory=list)
     """Interaction windows detected on the whole (uncropped) clip."""
     crop: tuple[float, float] | None = None
@@ -92,16 +92,19 @@ def _check_fps(fps: float) -> float:
     return check_fps(fps)  # bounded: an unbounded rate fills memory before anything fails
 
 
-def load_ase(path: str | Path, fps: float = 30.0, clip_to_range: bool = False) -> tuple[Motion, LoadReport]:
-    """Whole SkeletonMotion clip at ``fps``: slerp, hinge conversion, ground correction, contact estimate."""
+def load_ase(path: str | Path, fps: float = 30.0, ranges: str = "fit") -> tuple[Motion, LoadReport]:
+    """Whole SkeletonMotion clip at ``fps``: slerp, hinge conversion (joint ranges treated as ``ranges``:
+    see ``ase.hinges_from_local_rotations``), ground correction, contact estimate."""
     fps = _check_fps(fps)
     clip = ase.read_skeleton_motion(path)
     times = sample_times(clip.num_frames, clip.fps, fps)
     local = slerp_frames(clip.local_rotation, clip.fps, times)
     root = lerp_frames(clip.root_translation, clip.fps, times)
-    conv = ase.hinges_from_local_rotations(local, clip_to_range=clip_to_range)
+    conv = ase.hinges_from_local_rotations(local, ranges=ranges)
     qpos = np.concatenate([root, ase.root_quaternion_wxyz(local), conv.dof], axis=1)
-    offset = -lowest_foot_point(qpos)
+    # the floor is where the capture's own feet are: a fitted leg that cannot reach its pose may
+    # dip a foot lower in a frame or two, and must not lift the whole clip
+    offset = -lowest_foot_point(np.concatenate([qpos[:, :7], conv.exact], axis=1))
     qpos[:, 2] += offset
     motion = motion_from_qpos(clip.name, fps, qpos, source=str(path))
     motion.contact = estimate_contacts(motion).frames
@@ -119,7 +122,8 @@ def load_ase(path: str | Path, fps: float = 30.0, clip_to_range: bool = False) -
         windows=interaction_windows(motion),
     )
     if conv.out_of_range_frames:
-        action = "clipped to the ranges (FK no longer matches the file exactly)" if conv.clipped else "kept exact"
+        action = {"fit": "fitted into the ranges (the closest in-range rotations; FK no longer matches the file exactly)",
+                  "clip": "clipped to the ranges (FK no longer matches the file exactly)", "exact": "kept exact"}[ranges]
         report.warnings.append(
             f"{conv.out_of_range_frames} of {len(qpos)} frames have joint angles outside the humanoid's ranges "
             f"(worst {conv.worst_dof} by {report.max_range_violation_deg:.1f} deg); {action}"
@@ -198,11 +202,13 @@ def load_motion_report(
     start: float | None = None,
     end: float | None = None,
     crop: str | None = None,
-    clip_to_range: bool = False,
+    ranges: str = "fit",
 ) -> tuple[Motion, LoadReport]:
     """:func:`load_motion` plus the :class:`LoadReport` of what was done."""
     fps = _check_fps(fps)
     path = Path(path)
+    if ranges not in ase.RANGE_MODES:
+        raise InferactError(f"unknown joint-range mode {ranges!r}; use one of {', '.join(ase.RANGE_MODES)}")
     if crop not in (None, "auto", "none"):
         raise InferactError(f"unknown crop mode {crop!r}; use 'auto' (or omit it)")
     if crop == "auto" and (start is not None or end is not None):
@@ -211,7 +217,7 @@ def load_motion_report(
         raise InferactError(f"motion file {path} does not exist; check the path")
     suffix = path.suffix.lower()
     if suffix == ".npy":
-        motion, report = load_ase(path, fps, clip_to_range=clip_to_range)
+        motion, report = load_ase(path, fps, ranges=ranges)
     elif suffix == ".npz":
         motion = load_npz(path, fps)
         with np.load(path, allow_pickle=False) as data:
@@ -245,7 +251,7 @@ def load_motion(
     start: float | None = None,
     end: float | None = None,
     crop: str | None = None,
-    clip_to_range: bool = False,
+    ranges: str = "fit",
 ) -> Motion:
     """Load a ``.npy`` SkeletonMotion or an inferact ``.npz`` at ``fps``, optionally cropped.
 
@@ -253,4 +259,4 @@ def load_motion(
     detected sit/lie window (with its margins). See the module docstring for the
     ground correction applied to ``.npy`` clips.
     """
-    return load_motion_report(path, fps, start, end, crop, clip_to_range)[0]
+    return load_motion_report(path, fps, start, end, crop, ranges)[0]

@@ -50,12 +50,12 @@ def check_motion_spec(spec: str, name: str = "--motion") -> str:
 
 
 def load_motion_spec_report(spec: str, fps: float = 30.0, start: float | None = None, end: float | None = None,
-                            crop: str | None = None, clip_to_range: bool = False):
+                            crop: str | None = None, ranges: str = "fit"):
     """(:class:`Motion`, :class:`LoadReport`) of a file or a procedural spec; procedural motions are cropped by time only."""
     from inferact.motion.load import LoadReport, _check_fps, load_motion_report
 
     if not is_procedural(spec):
-        return load_motion_report(spec, fps, start, end, crop, clip_to_range)
+        return load_motion_report(spec, fps, start, end, crop, ranges)
     from inferact.motion.crop import crop_time, interaction_windows
     from inferact.motion.procedural import synthesize
 
