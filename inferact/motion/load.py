@@ -3,10 +3,11 @@
 ``load_motion`` dispatches on the suffix:
 
 * ``.npy``: an ASE ``SkeletonMotion``. Local rotations are slerped to the
-  requested rate, converted to hinge angles (:mod:`inferact.motion.ase`), and
-  the root height is **ground-corrected**: the whole clip is shifted in z so
-  that the lowest corner of the two foot boxes over the (resampled, uncropped)
-  clip lies exactly on z = 0. The applied shift is reported as
+  requested rate, converted to hinge angles (:mod:`inferact.motion.ase`; joints
+  past their ranges fitted into them by default, ``ranges``), and the root height
+  is **ground-corrected**: the whole clip is shifted in z so that the lowest corner
+  of the two foot boxes over the (resampled, uncropped) clip, in its exact pose,
+  lies exactly on z = 0. The applied shift is reported as
   ``LoadReport.ground_offset`` (``inferact motion info`` prints it). The
   ``contact`` field is filled by :func:`inferact.motion.contact.estimate_contacts`.
 * ``.npz``: the project's own format (:func:`inferact.motion.motion.save_npz`),
