@@ -190,3 +190,24 @@ def env_body_positions(env, state):
 def test_bad_backend_settings_are_one_line_errors(change, message):
     with pytest.raises(InferactError, match=message):
         CONFIG.override(**change)
+
+
+def test_first_frame_starts_mix_frame_zero_into_reference_state_init():
+    """env.first_frame_start_prob: that share of resets starts at frame 0, the rest at random frames;
+    0 (the default, the paper's RSI) leaves the random stream as it was."""
+    import dataclasses
+
+    layout = Layout((Slot("test_chair", Placement(0.0, 0.0, FACING_X)),))
+    keys = jax.random.split(jax.random.PRNGKey(3), 200)
+    times = {}
+    for p in (0.0, 0.5, 1.0):
+        config = dataclasses.replace(CONFIG, first_frame_start_prob=p)
+        env = NativeTrackingEnv([sitting_clip()], [seat_object()], layout, config)
+        times[p] = np.asarray(jax.jit(jax.vmap(lambda k: env.reset(k).info["ref_time"]))(keys))
+    assert np.all(times[1.0] == 0.0)
+    assert not np.any(times[0.0] == 0.0)
+    first = times[0.5] == 0.0
+    assert 0.35 < first.mean() < 0.65
+    assert np.all(times[0.5][~first] > 0.0)
+    with pytest.raises(InferactError, match="first_frame_start_prob"):
+        EnvConfig(first_frame_start_prob=-0.1)

@@ -57,6 +57,12 @@ class EnvConfig:
     """End the episode when the pelvis or head is this much (metres) lower than the reference's."""
     reference_state_init: bool = True
     """Start episodes at a random frame of a random clip; False = frame 0 of a random clip."""
+    first_frame_start_prob: float = 0.0
+    """With reference state init, the share of episodes that start at frame 0 instead (ASE's
+    "hybrid" initialisation). Evaluation starts every episode at frame 0, and a fall there costs the
+    whole clip; when the middle of a clip is easier to hold than its opening (armchair: a long
+    seated phase), uniform starts leave the opening to 1 frame in the clip's length. 0 = the
+    paper's reference state init (paper/protocol.md, row 7c)."""
     init_pos_noise: float = 0.0
     """Uniform noise (+- metres) added to the initial root position x, y, z (0 = exact reference)."""
     init_joint_noise: float = 0.0
@@ -84,6 +90,8 @@ class EnvConfig:
             (self.termination_distance > 0 and self.fall_height > 0, "termination_distance and fall_height must be > 0"),
             (self.layout_mode in ("hold", "random"), f"layout_mode must be 'hold' or 'random', got {self.layout_mode!r}"),
             (self.init_pos_noise >= 0 and self.init_joint_noise >= 0, "initial-state noise must be >= 0"),
+            (0.0 <= self.first_frame_start_prob <= 1.0,
+             f"env.first_frame_start_prob must be in [0, 1], got {self.first_frame_start_prob}"),
             (self.contact_distance <= 0.0, f"env.contact_distance must be <= 0 (signed distance, 0 = touching), got {self.contact_distance}"),
             (self.backend in BACKENDS, f"env.backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}"),
             (self.threads is None or (isinstance(self.threads, int) and not isinstance(self.threads, bool) and self.threads >= 1),
