@@ -175,6 +175,13 @@ small, so it only picks among near-equal poses (near gimbal lock x and z trade o
 _FIT_STEP, _FIT_ITERS, _FIT_TOL = 0.3, 2000, 1e-6
 
 
+def check_range_mode(ranges: str) -> str:
+    """``ranges`` if it is one of :data:`RANGE_MODES`, else a one-line error naming them."""
+    if ranges not in RANGE_MODES:
+        raise InferactError(f"unknown joint-range mode {ranges!r}; use one of {', '.join(RANGE_MODES)}")
+    return ranges
+
+
 def fit_ball_joint_tracks(target: np.ndarray, init: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     """In-range XYZ angle tracks (J, T, 3) whose rotations come closest to ``target`` (J, T, 3, 3).
 
@@ -226,8 +233,7 @@ def hinges_from_local_rotations(local_rotation: np.ndarray, ranges: str = "fit")
     * ``"clip"``: every angle clipped to its range (the feet move ~22 cm on lie_down);
     * ``"exact"``: the exact angles, kept; the violation is only reported.
     """
-    if ranges not in RANGE_MODES:
-        raise InferactError(f"unknown joint-range mode {ranges!r}; use one of {', '.join(RANGE_MODES)}")
+    check_range_mode(ranges)
     T = local_rotation.shape[0]
     mats = rot.quat_to_matrix(local_rotation)
     dof = np.zeros((T, sk.NUM_DOF))

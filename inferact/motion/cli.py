@@ -10,6 +10,7 @@ import numpy as np
 
 from inferact.errors import InferactError
 from inferact.harness.cli_checks import add_force_option, check_fps, check_output_file
+from inferact.motion.ase import RANGE_MODES
 
 
 def _fps(text: str) -> float:
@@ -56,7 +57,7 @@ def register(subparsers) -> None:
     export.add_argument("--end", type=float, default=None, metavar="E", help="keep up to E seconds")
     export.add_argument("--crop", choices=("auto",), default=None,
                         help="'auto': keep the first detected sit/lie window (2 s margins)")
-    export.add_argument("--ranges", choices=("fit", "exact", "clip"), default="fit",
+    export.add_argument("--ranges", choices=RANGE_MODES, default="fit",
                         help="hinge angles outside the joint ranges: 'fit' the closest in-range rotations (default), "
                              "keep them 'exact' (the simulated character cannot reach them), or 'clip' each angle")
     add_force_option(export, "an existing OUT.npz")

@@ -208,8 +208,7 @@ def load_motion_report(
     """:func:`load_motion` plus the :class:`LoadReport` of what was done."""
     fps = _check_fps(fps)
     path = Path(path)
-    if ranges not in ase.RANGE_MODES:
-        raise InferactError(f"unknown joint-range mode {ranges!r}; use one of {', '.join(ase.RANGE_MODES)}")
+    ase.check_range_mode(ranges)  # before reading the file
     if crop not in (None, "auto", "none"):
         raise InferactError(f"unknown crop mode {crop!r}; use 'auto' (or omit it)")
     if crop == "auto" and (start is not None or end is not None):

@@ -192,9 +192,10 @@ class TrackingEnvBase:
             p_first = self.config.first_frame_start_prob
             if p_first > 0:  # split only then: runs without it keep their random streams
                 k_time, k_first = jax.random.split(k_time)
-            time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
-            if p_first > 0:
-                time = jnp.where(jax.random.uniform(k_first, ()) < p_first, 0.0, time)
+                random_time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
+                time = jnp.where(jax.random.uniform(k_first, ()) < p_first, 0.0, random_time)
+            else:
+                time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
         return self.reset_to(rng, motion_id, time, ids, q, mask)
 
     def reset_to(self, rng: jax.Array, motion_id, time_s, ids=None, placements=None, mask=None) -> State:
