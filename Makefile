@@ -42,7 +42,7 @@ demo: setup
 	$(BIN)/inferact demo
 
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=25
 
 bench: setup
 	$(BIN)/inferact bench --force

@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from inferact.cli import main
+from inferact.harness.run_dir import machine
 
 TINY = [
     "ppo.num_envs=4", "ppo.unroll_length=4", "ppo.num_minibatches=2", "ppo.update_epochs=1",
@@ -65,6 +66,7 @@ def test_run_records_the_physics_backend(run_dir):
     meta = json.loads((run_dir / "meta.json").read_text())
     assert config["env"]["backend"] == "native"  # 'auto' on a CPU, made concrete before it is recorded
     assert meta["backend"] == "native" and meta["threads"] >= 1
+    assert meta["segments"][-1]["machine"] == machine()  # CPU model and cores of each call, for its timings
 
 
 @pytest.mark.slow
@@ -96,6 +98,7 @@ def test_publish_merges_records_without_duplicates(run_dir, tmp_path, capsys):
     assert rec["env_steps"] == 32 and rec["command"].startswith("inferact track train")
     segments = json.loads((run_dir / "meta.json").read_text())["segments"]
     assert rec["segment_commits"] == list(dict.fromkeys(s["commit"] for s in segments)) and rec["segment_commits"][-1] == rec["commit"]
+    assert rec["machines"] == [segments[0]["machine"]] and rec["machines"][0]["cores"] >= 1
     assert (out / "cpu" / rec["run"] / "learning_curve.csv").is_file()
     assert main(["track", "publish", str(tmp_path / "nothing"), "--out", str(out)]) == 2
     assert "no config.json" in capsys.readouterr().err

@@ -146,23 +146,10 @@ def card_name() -> str:
     return kind.split()[-1]
 
 
-def cpu_model() -> str:
-    """The processor's model name (Linux /proc/cpuinfo), for the record."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    import platform
-
-    return platform.processor() or "unknown"
-
-
 def run_bench(args) -> int:
     import jax
 
-    from inferact.harness.run_dir import device_string, git_state, package_versions
+    from inferact.harness.run_dir import device_string, git_state, machine, package_versions
     from inferact.rl.tracker import TrackConfig, resolve_config, setup
     from inferact.sim.config import EnvConfig, available_threads
 
@@ -206,7 +193,7 @@ def run_bench(args) -> int:
         "device": device_string(),
         "card": card_name(),
         "backend": backend,
-        "machine": {"cpu_model": cpu_model(), "cores": all_threads},
+        "machine": machine(),
         "commit": git_state().get("commit"),
         "dirty": git_state().get("dirty"),
         "versions": package_versions(),

@@ -84,6 +84,24 @@ def device_string() -> str:
         return f"unavailable ({type(exc).__name__}: {exc})"
 
 
+def cpu_model() -> str:
+    """The processor's model name (Linux /proc/cpuinfo), for the record."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> dict:
+    """The CPU a run computes on and the cores it may use: CPU timings mean little without them."""
+    from inferact.sim.config import available_threads
+
+    return {"cpu_model": cpu_model(), "cores": available_threads()}
+
+
 def _jsonable(value: Any) -> Any:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return _jsonable(dataclasses.asdict(value))
@@ -142,7 +160,7 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
     git = git_state()
     meta = read_meta(run_dir)
     segment = {"start": _now(), "end": None, "command": command, "commit": git["commit"], "dirty": git["dirty"],
-               "status": "running", "pid": os.getpid(), "host": socket.gethostname()}
+               "status": "running", "pid": os.getpid(), "host": socket.gethostname(), "machine": machine()}
     for key, env in (("node", NODE_ENV), ("worker_pid", WORKER_PID_ENV)):
         if os.environ.get(env):
             segment[key] = int(os.environ[env]) if key == "worker_pid" else os.environ[env]

@@ -47,6 +47,8 @@ def run_records(run_dir: Path) -> list[dict]:
     argv = meta.get("argv") or []
     # a run continued over several calls may span commits: each call's (meta.json segments), in order
     commits = list(dict.fromkeys(s.get("commit") for s in meta.get("segments") or [] if s.get("commit")))
+    # and each call's CPU (recorded since 2026-12-18; older runs have none)
+    machines = list({json.dumps(s["machine"], sort_keys=True): s["machine"] for s in meta.get("segments") or [] if s.get("machine")}.values())
     records = []
     for clip in summary["clips"]:
         records.append({
@@ -55,6 +57,7 @@ def run_records(run_dir: Path) -> list[dict]:
             "backend": backend,
             "threads": meta.get("threads"),
             "device": summary.get("device") or meta.get("device"),
+            "machines": machines,
             "preset": config.get("preset"),
             "train_minutes": round(float(clip["train_minutes"]), 2),
             "env_steps": int(clip["env_steps"]),
