@@ -99,23 +99,30 @@ def load_motion_spec(spec: str, fps: float, crop: str) -> Motion:
 
 def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layout:
     """The layout a clip implies: ground truth for procedural clips, else the seat/bed under its contact frames."""
-    from inferact.motion.contact import estimate_contacts
-    from inferact.motion.crop import POSE_LIE, POSE_SIT
     from inferact.scene.implied import implied_layout
     from inferact.scene.ground_truth import layout_from_ground_truth
 
     if motion.layout:
         layout, _ = layout_from_ground_truth(motion, objects)
         return layout
+    kind, frames = support_frames(motion)
+    if frames.sum() >= 10:
+        layout, _ = implied_layout(motion, frames, kind, objects)
+        return layout
+    return Layout(())
+
+
+def support_frames(motion: Motion) -> tuple[str, np.ndarray]:
+    """('sit' or 'lie', bool mask of its frames): the support pose a clip's contact frames mostly hold."""
+    from inferact.motion.contact import estimate_contacts
+    from inferact.motion.crop import POSE_LIE, POSE_SIT
+
     estimate = estimate_contacts(motion)
     # pose holds int labels, not names; a lying clip sits on the edge first, so the pose with
     # more supported frames names the object
     by_kind = {kind: estimate.frames & (np.asarray(estimate.pose) == label) for kind, label in (("sit", POSE_SIT), ("lie", POSE_LIE))}
     kind = max(by_kind, key=lambda k: int(by_kind[k].sum()))
-    if by_kind[kind].sum() >= 10:
-        layout, _ = implied_layout(motion, by_kind[kind], kind, objects)
-        return layout
-    return Layout(())
+    return kind, by_kind[kind]
 
 
 def clip_layouts(config: TrackConfig, motions: list[Motion], objects: tuple[ObjectSpec, ...]) -> list[Layout]:
