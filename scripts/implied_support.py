@@ -22,16 +22,20 @@ def main(argv=None) -> int:
     parser.add_argument("--motion", required=True, help="a clip file, as for track train (cropped as the tracker crops it)")
     args = parser.parse_args(argv)
 
-    from inferact.rl.tracker import implied_clip_layout, load_motion_spec, support_frames
+    from inferact.errors import InferactError
+    from inferact.rl.tracker import MIN_SUPPORT_FRAMES, TrackConfig, load_motion_spec, support_frames
     from inferact.scene.catalogue import builtin_objects
-    from inferact.scene.implied import implied_support
+    from inferact.scene.implied import implied_layout
 
-    motion = load_motion_spec(args.motion, 30.0, "auto")
-    objects = tuple(builtin_objects())
+    defaults = TrackConfig()
+    motion = load_motion_spec(args.motion, defaults.fps, defaults.crop)
     kind, frames = support_frames(motion)
-    support = implied_support(motion, frames, kind)
-    (slot,) = implied_clip_layout(motion, objects).slots
-    spec = {o.name: o for o in objects}[slot.object]
+    if motion.layout or frames.sum() < MIN_SUPPORT_FRAMES:
+        why = "has a ground-truth layout" if motion.layout else f"has {int(frames.sum())} supported frames (< {MIN_SUPPORT_FRAMES})"
+        raise SystemExit(str(InferactError(f"{motion.name} {why}: the tracker implies no support for it; give a real sit or lie clip")))
+    objects = builtin_objects()
+    layout, support = implied_layout(motion, frames, kind, objects)  # what implied_clip_layout gives such a clip
+    spec = {o.name: o for o in objects}[layout.slots[0].object]
     print(f"{motion.name}: {int(frames.sum())} {kind} frames of {motion.num_frames}; implied support "
           f"{support.support_height:.3f} m high; the tracker's {spec.name}: {spec.support_height:.3f} m "
           f"({spec.support_height - support.support_height:+.3f} m)")

@@ -97,6 +97,10 @@ def load_motion_spec(spec: str, fps: float, crop: str) -> Motion:
     return motion
 
 
+MIN_SUPPORT_FRAMES = 10
+"""Fewer supported frames than this and a real clip gets no object (an empty layout)."""
+
+
 def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layout:
     """The layout a clip implies: ground truth for procedural clips, else the seat/bed under its contact frames."""
     from inferact.scene.implied import implied_layout
@@ -106,7 +110,7 @@ def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layo
         layout, _ = layout_from_ground_truth(motion, objects)
         return layout
     kind, frames = support_frames(motion)
-    if frames.sum() >= 10:
+    if frames.sum() >= MIN_SUPPORT_FRAMES:
         layout, _ = implied_layout(motion, frames, kind, objects)
         return layout
     return Layout(())
