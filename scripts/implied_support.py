@@ -6,6 +6,11 @@ pelvis implies (``inferact.scene.implied``); this prints both, so a support that
 than the person's shows before any training:
 
     python scripts/implied_support.py --motion ../shared/data/motions/lie_down.npy
+
+It also prints the support each supported pose of the clip implies on its own (a lying clip sits
+on the edge before it stands up), and, over the tracker's support frames, the lowest point of each
+body part (the median over those frames of its covering spheres' lowest point): on one flat support
+the parts that rest on it are level, so a spread between them is a pose that no flat top fits.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ def main(argv=None) -> int:
     from inferact.errors import InferactError
     from inferact.rl.tracker import MIN_SUPPORT_FRAMES, TrackConfig, load_motion_spec, support_frames
     from inferact.scene.catalogue import builtin_objects
-    from inferact.scene.implied import implied_layout
+    from inferact.scene.implied import implied_layout, implied_support
 
     defaults = TrackConfig()
     motion = load_motion_spec(args.motion, defaults.fps, defaults.crop)
@@ -39,7 +44,46 @@ def main(argv=None) -> int:
     print(f"{motion.name}: {int(frames.sum())} {kind} frames of {motion.num_frames}; implied support "
           f"{support.support_height:.3f} m high; the tracker's {spec.name}: {spec.support_height:.3f} m "
           f"({spec.support_height - support.support_height:+.3f} m)")
+    for pose, mask in pose_frames(motion).items():
+        if mask.sum() >= MIN_SUPPORT_FRAMES:
+            print(f"  {pose} frames {frame_runs(mask)}: implied support {implied_support(motion, mask, pose).support_height:.3f} m")
+    print(f"  lowest point of each body part over the {kind} frames (m; the {spec.name} top is {spec.support_height:.3f}):")
+    for part, z in sorted(lowest_points(motion, frames).items(), key=lambda item: item[1]):
+        print(f"    {part:<16} {z:.3f}")
     return 0
+
+
+def pose_frames(motion) -> dict:
+    """{'sit': mask, 'lie': mask} of the clip's supported frames by pose (``tracker.support_frames``'s labels)."""
+    import numpy as np
+
+    from inferact.motion.contact import estimate_contacts
+    from inferact.motion.crop import POSE_LIE, POSE_SIT
+
+    estimate = estimate_contacts(motion)
+    return {pose: estimate.frames & (np.asarray(estimate.pose) == label) for pose, label in (("sit", POSE_SIT), ("lie", POSE_LIE))}
+
+
+def frame_runs(mask) -> str:
+    """'83-92, 94-453': the runs of consecutive true frames."""
+    import numpy as np
+
+    idx = np.flatnonzero(mask)
+    runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+    return ", ".join(f"{r[0]}-{r[-1]}" for r in runs)
+
+
+def lowest_points(motion, frames) -> dict:
+    """{geom name: median over ``frames`` of the lowest point of the spheres covering that geom}."""
+    import numpy as np
+
+    from inferact.character import skeleton as sk
+    from inferact.scene.reference_clearance import character_spheres, sphere_geoms
+
+    centres, radii = character_spheres(motion.qpos[np.asarray(frames, bool)])
+    bottom = np.median((centres[..., 2] - radii).reshape(len(centres), -1), axis=0)
+    owner = np.asarray(sphere_geoms())
+    return {g.name: float(bottom[owner == i].min()) for i, g in enumerate(g for b in sk.BODIES for g in b.geoms)}
 
 
 if __name__ == "__main__":

@@ -7,10 +7,14 @@ Prints, for the last checkpoint of a tracker run folder:
   printed step the simulated and reference pelvis height, the largest key-body error, the reward and
   each reward term, and the largest hinge error with its DoF index;
 * with ``--perturbed N``: the first N of the evaluation's perturbed rollouts (``track eval``'s seeds
-  and noise), each with the step at which it ended early, if it did, and its largest error.
+  and noise), each with the step at which it ended early, if it did, and its largest error;
+* with ``--starts SECONDS...``: rollouts started at those clip times without start noise (as a
+  reference-state start in training), each with the clip frame it reached: whether the controller
+  can go on from a phase when started inside it, or only never learned to reach it.
 
     python scripts/rollout_profile.py runs/cpu/sit_h0.45_term03 --every 10
     python scripts/rollout_profile.py runs/cpu/lie_down --steps 8 --every 1 --perturbed 16
+    python scripts/rollout_profile.py runs/cpu/lie_down --steps 0 --starts 14 15 16 17
 """
 
 from __future__ import annotations
@@ -44,35 +48,77 @@ def profile(run: Path, steps: int | None, every: int) -> None:
         print("  hinge err dof ", hinge[:n].argmax(1)[rows])
 
 
-def perturbed(run: Path, count: int) -> None:
-    import jax
-    import jax.numpy as jnp
+def _controller_env(run: Path, evaluation: bool):
+    """(policy networks, params, motion names, env): the evaluation's env, or its unperturbed twin."""
+    import dataclasses
 
-    from inferact.eval.tracking import EvalConfig, clip_steps, eval_env_config
+    from inferact.eval.tracking import EvalConfig, eval_env_config
     from inferact.eval.trajectory import load_controller
     from inferact.rl.tracker import config_from_dict, setup
 
     _, networks, params, names, _, _ = load_controller(run)
     cfg = config_from_dict(json.loads((run / "config.json").read_text()))
+    env_config = eval_env_config(cfg.env, EvalConfig())
+    if not evaluation:
+        env_config = dataclasses.replace(env_config, init_pos_noise=0.0, init_joint_noise=0.0)
+    env = setup(cfg).env(env_config)
+    return networks, params, names, env
+
+
+def _rollout(env, networks, params, length: int):
+    """``one(key, clip, t0)``: ``length`` policy steps from clip time ``t0`` -> (max body error, terminated, done) per step."""
+    import jax
+
+    def one(key, clip, t0):
+        def body(state, _):
+            nxt = env.step(state, networks.policy_mean(params, state.obs))
+            return nxt, (nxt.metrics["max_body_error"], nxt.metrics["terminated"], nxt.done)
+
+        return jax.lax.scan(body, env.reset_to(key, clip, t0), None, length=length)[1]
+
+    return one
+
+
+def perturbed(run: Path, count: int) -> None:
+    import jax
+    import jax.numpy as jnp
+
+    from inferact.eval.tracking import EvalConfig, clip_steps
+
+    networks, params, names, env = _controller_env(run, evaluation=True)
     evaluation = EvalConfig()
-    env = setup(cfg).env(eval_env_config(cfg.env, evaluation))
     keys = jax.random.split(jax.random.PRNGKey(evaluation.seed), evaluation.num_rollouts)[:count]
     for clip, (name, length) in enumerate(zip(names, clip_steps(env))):
-        def one(key):
-            def body(state, _):
-                nxt = env.step(state, networks.policy_mean(params, state.obs))
-                return nxt, (nxt.metrics["max_body_error"], nxt.metrics["terminated"], nxt.done)
-
-            _, out = jax.lax.scan(body, env.reset_to(key, jnp.int32(clip), 0.0), None, length=length)
-            return out
-
-        err, terminated, done = jax.device_get(jax.jit(jax.vmap(one))(keys))
+        one = _rollout(env, networks, params, length)
+        err, terminated, done = jax.device_get(jax.jit(jax.vmap(lambda k: one(k, jnp.int32(clip), 0.0)))(keys))
         print(f"{name}: {count} perturbed rollouts of {length} steps")
         for i in range(count):
             end = int(np.argmax(done[i])) if done[i].any() else length - 1
             early = bool(terminated[i][: end + 1].any())
             print(f"  rollout {i:2d}: {'ended early at step ' + str(end) if early else 'ran to the end':<26} "
                   f"largest error {err[i][: end + 1].max():.3f} m")
+
+
+def from_starts(run: Path, starts: list[float]) -> None:
+    import jax
+    import jax.numpy as jnp
+
+    from inferact.eval.tracking import clip_steps
+
+    networks, params, names, env = _controller_env(run, evaluation=False)
+    fps = 1.0 / env.dt
+    for clip, (name, length) in enumerate(zip(names, clip_steps(env))):
+        one = _rollout(env, networks, params, length)
+        err, terminated, done = jax.device_get(jax.jit(jax.vmap(lambda t: one(jax.random.PRNGKey(0), jnp.int32(clip), t)))(
+            jnp.asarray(starts, jnp.float32)))
+        print(f"{name}: rollouts from clip times {starts} s ({length} frames)")
+        for i, t0 in enumerate(starts):
+            first = int(round(t0 * fps))
+            alive = int(np.argmax(done[i])) if done[i].any() else length
+            reached = min(first + alive, length - 1)
+            how = "ended early" if terminated[i][:alive + 1].any() else "ran to the clip's end"
+            print(f"  from {t0:6.2f} s (frame {first:4d}): {how} at frame {reached:4d} after {alive:4d} steps, "
+                  f"largest error {err[i][: alive + 1].max():.3f} m")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,16 +128,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--every", type=int, default=10, help="print every EVERY-th step (default 10)")
     parser.add_argument("--perturbed", type=int, default=0, metavar="N",
                         help="also run the first N of the evaluation's perturbed rollouts (at most 16)")
+    parser.add_argument("--starts", type=float, nargs="+", default=[], metavar="SECONDS",
+                        help="also run unperturbed rollouts from these clip times (seconds)")
     args = parser.parse_args(argv)
-    if args.every < 1 or (args.steps is not None and args.steps < 1) or not 0 <= args.perturbed <= 16:
-        parser.error("--every and --steps must be >= 1, --perturbed within 0..16")
+    if args.every < 1 or (args.steps is not None and args.steps < 0) or not 0 <= args.perturbed <= 16:
+        parser.error("--every must be >= 1, --steps >= 0 (0: no step table), --perturbed within 0..16")
+    if any(t < 0 for t in args.starts):
+        parser.error("--starts are clip times in seconds, >= 0")
     np.set_printoptions(precision=3, suppress=True, linewidth=200)
     from inferact.errors import InferactError
 
     try:
-        profile(args.run, args.steps, args.every)
+        if args.steps != 0:
+            profile(args.run, args.steps, args.every)
         if args.perturbed:
             perturbed(args.run, args.perturbed)
+        if args.starts:
+            from_starts(args.run, args.starts)
     except InferactError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

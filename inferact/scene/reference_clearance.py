@@ -22,26 +22,37 @@ _CAPSULE_SPHERES = 5
 _BOX_SPHERES = 3
 
 
+def _geom_spheres(g) -> tuple[np.ndarray, float, int]:
+    """(offsets along the axis, radius, axis) of the spheres covering humanoid geom ``g`` in its frame."""
+    if g.kind == "sphere":
+        return np.zeros(1), g.size[0], 2
+    if g.kind == "capsule":  # MuJoCo's capsule frame: z along the segment, centred on its midpoint
+        half = np.linalg.norm(np.subtract(g.fromto[3:], g.fromto[:3])) / 2
+        return np.linspace(-half, half, _CAPSULE_SPHERES), g.size[0], 2
+    axis = int(np.argmax(g.size))  # box (the feet): spheres of the smallest half size along the longest axis
+    radius = min(g.size)
+    return np.linspace(-(g.size[axis] - radius), g.size[axis] - radius, _BOX_SPHERES), radius, axis
+
+
+def _geoms():
+    return [g for body in sk.BODIES for g in body.geoms]
+
+
 def character_spheres(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centres (T, S, 3) and radii (S,) of the spheres covering the humanoid in poses ``qpos`` (T, 35)."""
     pos, mat = geom_poses(qpos)
-    geoms = [g for body in sk.BODIES for g in body.geoms]
     centres, radii = [], []
-    for i, g in enumerate(geoms):
-        if g.kind == "sphere":
-            offsets, radius, axis = [0.0], g.size[0], 2
-        elif g.kind == "capsule":  # MuJoCo's capsule frame: z along the segment, centred on its midpoint
-            half = np.linalg.norm(np.subtract(g.fromto[3:], g.fromto[:3])) / 2
-            offsets, radius, axis = np.linspace(-half, half, _CAPSULE_SPHERES), g.size[0], 2
-        else:  # box (the feet): spheres of the smallest half size along the longest axis
-            axis = int(np.argmax(g.size))
-            radius = min(g.size)
-            half = g.size[axis] - radius
-            offsets = np.linspace(-half, half, _BOX_SPHERES)
+    for i, g in enumerate(_geoms()):
+        offsets, radius, axis = _geom_spheres(g)
         for offset in offsets:
             centres.append(pos[:, i] + offset * mat[:, i, :, axis])
             radii.append(radius)
     return np.stack(centres, 1), np.asarray(radii)
+
+
+def sphere_geoms() -> np.ndarray:
+    """(S,) index (into the humanoid's geoms, body order) of the geom each of ``character_spheres``' spheres covers."""
+    return np.concatenate([np.full(len(_geom_spheres(g)[0]), i) for i, g in enumerate(_geoms())])
 
 
 def deepest_penetration(spec: ObjectSpec, placement: Placement, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
