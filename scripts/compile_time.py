@@ -9,7 +9,9 @@ them) for a preset, under whatever ``XLA_FLAGS`` the environment sets, so flags 
     python scripts/compile_time.py --preset smoke
     XLA_FLAGS=--xla_backend_optimization_level=0 python scripts/compile_time.py --preset smoke
 
-``tests/conftest.py`` sets the second for the test suite.
+Measured on the 2-core dev machine (results/README.md, "Benchmarks"): -O0 compiles a smoke iteration in
+5.8 s instead of 9.4 s, but a whole `CI=true make test` under it took 25 min against 23.5 (the SUMMON fits
+and the MJX tests run slower) and moved one SUMMON score under its bound, so the suite keeps the default.
 """
 
 from __future__ import annotations

@@ -10,7 +10,11 @@ implied layout then places the altered object as it would the original:
     python scripts/support_height_trial.py --object mattress_floor --height 0.24 -- \\
         track train --motion ../shared/data/motions/lie_down.npy --preset cpu --minutes 45 --out runs/cpu/lie_down_bed024
 
-The same wrapper must run the run's later commands (``-- track eval RUN``), or they see the original object.
+The same wrapper must run the run's later commands (``-- track eval RUN``), or they see the original object;
+a command that starts with a ``.py`` file runs that script instead of ``inferact``:
+
+    python scripts/support_height_trial.py --object mattress_floor --height 0.24 -- \
+        scripts/rollout_profile.py runs/cpu/lie_down_bed024 --steps 0 --starts 14 15 16
 """
 
 from __future__ import annotations
@@ -63,9 +67,18 @@ def main(argv=None) -> int:
 
     builtin_furniture.build_all = patched
     catalogue.builtin_objects.cache_clear()
-    from inferact.cli import main as inferact_main
-
     try:
+        if command[0].endswith(".py"):
+            import runpy
+
+            sys.argv = command
+            try:
+                runpy.run_path(command[0], run_name="__main__")
+            except SystemExit as exc:
+                return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            return 0
+        from inferact.cli import main as inferact_main
+
         return inferact_main(command)
     finally:  # an interrupted run is still marked as altered
         out = Path(command[command.index("--out") + 1]) if "--out" in command[:-1] else None

@@ -8,12 +8,6 @@ os.environ.setdefault("MESA_SHADER_CACHE_DISABLE", "true")
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(ROOT / ".cache" / "jax"))
-# The tests' runs are short, so most of their time is XLA:CPU compiling, and a program that calls the native
-# physics (a host callback) never enters the persistent cache: every process compiles it anew. LLVM at -O0
-# compiles a smoke training iteration in 5.8 s instead of 9.4 s and runs it 15% slower (0.099 s against
-# 0.086 s; scripts/compile_time.py, 2 cores); the tests' subprocesses inherit the flag through the environment.
-if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
 
 import signal  # noqa: E402
 

@@ -104,6 +104,24 @@ def test_publish_merges_records_without_duplicates(run_dir, tmp_path, capsys):
     assert "no config.json" in capsys.readouterr().err
 
 
+def test_publish_marks_a_run_with_an_altered_object(run_dir, tmp_path):
+    """A run of scripts/support_height_trial.py publishes as such: its record names the change and the script's command."""
+    import shutil
+
+    run = tmp_path / "altered"
+    shutil.copytree(run_dir, run)
+    override = {"object": "mattress_floor", "support_height": 0.24, "catalogue_support_height": 0.18,
+                "command": ["python", "scripts/support_height_trial.py", "--object", "mattress_floor", "--height", "0.24", "--",
+                            "track", "train"]}
+    (run / "support_override.json").write_text(json.dumps(override))
+    assert main(["track", "publish", str(run), str(run_dir), "--out", str(tmp_path / "results")]) == 0
+    records = {r["run"]: r for r in json.loads((tmp_path / "results" / "summary.json").read_text())["records"]}
+    assert records["altered"]["support_override"] == {k: override[k] for k in ("object", "support_height", "catalogue_support_height")}
+    assert records["altered"]["command"].startswith("python scripts/support_height_trial.py --object mattress_floor")
+    assert "support_override" not in records[run_dir.name] and records[run_dir.name]["command"].startswith("inferact track")
+    assert (tmp_path / "results" / "cpu" / "altered" / "support_override.json").is_file()
+
+
 def test_eval_reports_per_clip_json(run_dir, capsys):
     assert main(["track", "eval", str(run_dir), "--json", "--rollouts", "2"]) == 0
     report = json.loads(capsys.readouterr().out)

@@ -5,7 +5,9 @@ env steps and vs wall minutes) is copied to ``OUT/cpu|gpu/<run name>/``, and one
 clip goes into ``OUT/summary.json`` (``{"records": [...]}``). A record is keyed by (motion,
 backend, device, run name): publishing the same run again replaces its records, never
 duplicates them. Everything comes from the run folder (config, meta, summary, metrics); nothing
-is typed by hand.
+is typed by hand. A run made with an altered catalogue object (``scripts/support_height_trial.py``, which
+leaves ``support_override.json`` in the run folder) says so in its records, whose command is then that
+script's, and the file is copied beside its curve.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from pathlib import Path
 from inferact.errors import InferactError
 
 KEY = ("motion", "backend", "device", "run")
+OVERRIDE = "support_override.json"
+"""Left in a run folder by scripts/support_height_trial.py: the catalogue object it changed, and the command."""
 
 
 def _read_json(path: Path) -> dict:
@@ -49,6 +53,8 @@ def run_records(run_dir: Path) -> list[dict]:
     commits = list(dict.fromkeys(s.get("commit") for s in meta.get("segments") or [] if s.get("commit")))
     # and each call's CPU (recorded since 2026-12-18; older runs have none)
     machines = list({json.dumps(s["machine"], sort_keys=True): s["machine"] for s in meta.get("segments") or [] if s.get("machine")}.values())
+    override = _read_json(run_dir / OVERRIDE) if (run_dir / OVERRIDE).is_file() else None
+    command = " ".join(["inferact", *argv[1:]]) if argv else None
     records = []
     for clip in summary["clips"]:
         records.append({
@@ -65,11 +71,13 @@ def run_records(run_dir: Path) -> list[dict]:
             "tracking_score": clip["tracking_score"],
             "eval_rollouts": clip["num_rollouts"],
             "finished": bool(summary.get("finished")),
-            "command": " ".join(["inferact", *argv[1:]]) if argv else None,
+            "command": " ".join(override["command"]) if override else command,
             "commit": summary.get("commit"),
             "segment_commits": commits or [summary.get("commit")],
             "date": (meta.get("end_time") or meta.get("start_time") or "")[:10],
             "run": run_name(run_dir),
+            **({"support_override": {k: override[k] for k in ("object", "support_height", "catalogue_support_height")}}
+               if override else {}),
         })
     return records
 
@@ -89,7 +97,7 @@ def publish(run_dirs: list[Path], out: Path) -> tuple[Path, list[dict]]:
         write_learning_curve(d)  # derived from metrics.jsonl, so the copy matches the run's records
         dest = out / machine_kind(records[0]["device"]) / records[0]["run"]
         dest.mkdir(parents=True, exist_ok=True)
-        for name in ("learning_curve.csv", "learning_curve.png", "summary.json", "config.json"):
+        for name in ("learning_curve.csv", "learning_curve.png", "summary.json", "config.json", OVERRIDE):
             if (d / name).is_file():
                 shutil.copyfile(d / name, dest / name)
     out.mkdir(parents=True, exist_ok=True)
