@@ -10,8 +10,8 @@ them) for a preset, under whatever ``XLA_FLAGS`` the environment sets, so flags 
     XLA_FLAGS=--xla_backend_optimization_level=0 python scripts/compile_time.py --preset smoke
 
 Measured on the 2-core dev machine (results/README.md, "Benchmarks"): -O0 compiles a smoke iteration in
-5.8 s instead of 9.4 s, but a whole `CI=true make test` under it took 25 min against 23.5 (the SUMMON fits
-and the MJX tests run slower) and moved one SUMMON score under its bound, so the suite keeps the default.
+5.8 s instead of 9.4 s. Over the whole `CI=true make test` it saved about 2 minutes of 27 (compile-bound tests
+faster, the SUMMON fits slower) and moved one SUMMON score under its bound, so the suite keeps the default.
 """
 
 from __future__ import annotations
