@@ -107,7 +107,11 @@ def from_starts(run: Path, starts: list[float]) -> None:
 
     networks, params, names, env = _controller_env(run, evaluation=False)
     fps = 1.0 / env.dt
+    from inferact.errors import InferactError
+
     for clip, (name, length) in enumerate(zip(names, clip_steps(env))):
+        if max(starts) * fps >= length:
+            raise InferactError(f"--starts {max(starts)} s is past the end of {name} ({length / fps:.2f} s); give earlier clip times")
         one = _rollout(env, networks, params, length)
         err, terminated, done = jax.device_get(jax.jit(jax.vmap(lambda t: one(jax.random.PRNGKey(0), jnp.int32(clip), t)))(
             jnp.asarray(starts, jnp.float32)))
