@@ -28,13 +28,14 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from inferact.errors import InferactError
-    from inferact.rl.tracker import MIN_SUPPORT_FRAMES, TrackConfig, load_motion_spec, support_frames
+    from inferact.rl.tracker import MIN_SUPPORT_FRAMES, TrackConfig, load_motion_spec, pose_support_frames, support_frames
     from inferact.scene.catalogue import builtin_objects
     from inferact.scene.implied import implied_layout, implied_support
 
     defaults = TrackConfig()
     motion = load_motion_spec(args.motion, defaults.fps, defaults.crop)
-    kind, frames = support_frames(motion)
+    by_kind = pose_support_frames(motion)
+    kind, frames = support_frames(motion, by_kind)
     if motion.layout or frames.sum() < MIN_SUPPORT_FRAMES:
         why = "has a ground-truth layout" if motion.layout else f"has {int(frames.sum())} supported frames (< {MIN_SUPPORT_FRAMES})"
         raise SystemExit(str(InferactError(f"{motion.name} {why}: the tracker implies no support for it; give a real sit or lie clip")))
@@ -44,24 +45,13 @@ def main(argv=None) -> int:
     print(f"{motion.name}: {int(frames.sum())} {kind} frames of {motion.num_frames}; implied support "
           f"{support.support_height:.3f} m high; the tracker's {spec.name}: {spec.support_height:.3f} m "
           f"({spec.support_height - support.support_height:+.3f} m)")
-    for pose, mask in pose_frames(motion).items():
+    for pose, mask in by_kind.items():
         if mask.sum() >= MIN_SUPPORT_FRAMES:
             print(f"  {pose} frames {frame_runs(mask)}: implied support {implied_support(motion, mask, pose).support_height:.3f} m")
     print(f"  lowest point of each body part over the {kind} frames (m; the {spec.name} top is {spec.support_height:.3f}):")
     for part, z in sorted(lowest_points(motion, frames).items(), key=lambda item: item[1]):
         print(f"    {part:<16} {z:.3f}")
     return 0
-
-
-def pose_frames(motion) -> dict:
-    """{'sit': mask, 'lie': mask} of the clip's supported frames by pose (``tracker.support_frames``'s labels)."""
-    import numpy as np
-
-    from inferact.motion.contact import estimate_contacts
-    from inferact.motion.crop import POSE_LIE, POSE_SIT
-
-    estimate = estimate_contacts(motion)
-    return {pose: estimate.frames & (np.asarray(estimate.pose) == label) for pose, label in (("sit", POSE_SIT), ("lie", POSE_LIE))}
 
 
 def frame_runs(mask) -> str:
@@ -81,9 +71,9 @@ def lowest_points(motion, frames) -> dict:
     from inferact.scene.reference_clearance import character_spheres, sphere_geoms
 
     centres, radii = character_spheres(motion.qpos[np.asarray(frames, bool)])
-    bottom = np.median((centres[..., 2] - radii).reshape(len(centres), -1), axis=0)
-    owner = np.asarray(sphere_geoms())
-    return {g.name: float(bottom[owner == i].min()) for i, g in enumerate(g for b in sk.BODIES for g in b.geoms)}
+    bottom = np.median(centres[..., 2] - radii, axis=0)  # (S,)
+    owner = sphere_geoms()
+    return {name: float(bottom[owner == i].min()) for i, name in enumerate(sk.GEOM_NAMES)}
 
 
 if __name__ == "__main__":

@@ -36,21 +36,17 @@ def main(argv=None) -> int:
     if args.envs < 1 or args.steps < 1:
         parser.error("--envs and --steps must be >= 1")
 
-    import jax
     import mujoco
     import numpy as np
 
+    from inferact.harness.bench import native_reset_states
     from inferact.rl.tracker import TrackConfig, resolve_config, setup
     from inferact.sim.config import EnvConfig
-    from inferact.sim.slots import slot_geometry
 
     cfg = resolve_config(TrackConfig(motions=(args.motion,), preset="cpu", env=EnvConfig(backend="native", threads=1)))
     env = setup(cfg).env()
-    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), args.envs))
-    geo = jax.vmap(lambda i, q: slot_geometry(env.objects, i, q))(state.info["layout_ids"], state.info["layout_q"])
-    qpos = np.asarray(state.data.qpos, np.float64)
-    mocap_pos, mocap_quat = np.asarray(geo.mocap_pos, np.float64), np.asarray(geo.mocap_quat, np.float64)
-    ids = np.asarray(state.info["layout_ids"]).reshape(args.envs, -1)
+    qpos, _, mocap_pos, mocap_quat, ids = native_reset_states(env, args.envs)
+    ids = ids.reshape(args.envs, -1)
     stages = {name: getattr(mujoco, f"mj_{name}") for name in STAGES}
     spent = dict.fromkeys(STAGES, 0.0)
     step_s, ncon, nefc = 0.0, [], []

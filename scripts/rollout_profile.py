@@ -103,11 +103,11 @@ def from_starts(run: Path, starts: list[float]) -> None:
     import jax
     import jax.numpy as jnp
 
+    from inferact.errors import InferactError
     from inferact.eval.tracking import clip_steps
 
     networks, params, names, env = _controller_env(run, evaluation=False)
     fps = 1.0 / env.dt
-    from inferact.errors import InferactError
 
     for clip, (name, length) in enumerate(zip(names, clip_steps(env))):
         if max(starts) * fps >= length:

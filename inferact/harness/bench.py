@@ -104,8 +104,9 @@ def bench_ppo(env, ppo_config, iterations: int, thread_counts=None) -> list[dict
     return _timed_variants(env, thread_counts, timed)
 
 
-def bench_native_physics(env, num_envs: int, steps: int, seed: int = 0, thread_counts=None) -> list[dict]:
-    """The native simulator alone (no JAX): ``steps`` control steps of ``num_envs`` envs from reset states."""
+def native_reset_states(env, num_envs: int, seed: int = 0):
+    """``num_envs`` reset states of ``env`` as the native simulator takes them: qpos, qvel (N, nq/nv), slot mocap
+    positions and quaternions (N, L, 3/4) and slot object ids (N, L), float64 numpy."""
     import jax
     import numpy as np
 
@@ -113,9 +114,16 @@ def bench_native_physics(env, num_envs: int, steps: int, seed: int = 0, thread_c
 
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), num_envs))
     geo = jax.vmap(lambda i, q: slot_geometry(env.objects, i, q))(state.info["layout_ids"], state.info["layout_q"])
-    qpos0, qvel0 = np.asarray(state.data.qpos, np.float64), np.asarray(state.data.qvel, np.float64)
-    mocap_pos, mocap_quat = np.asarray(geo.mocap_pos, np.float64), np.asarray(geo.mocap_quat, np.float64)
-    ids = np.asarray(state.info["layout_ids"])
+    as64 = lambda x: np.asarray(x, np.float64)  # noqa: E731
+    return (as64(state.data.qpos), as64(state.data.qvel), as64(geo.mocap_pos), as64(geo.mocap_quat),
+            np.asarray(state.info["layout_ids"]))
+
+
+def bench_native_physics(env, num_envs: int, steps: int, seed: int = 0, thread_counts=None) -> list[dict]:
+    """The native simulator alone (no JAX): ``steps`` control steps of ``num_envs`` envs from reset states."""
+    import numpy as np
+
+    qpos0, qvel0, mocap_pos, mocap_quat, ids = native_reset_states(env, num_envs, seed)
     hold = qpos0[:, 7:].copy()  # PD targets near the reference pose, plus small noise
 
     def timed():

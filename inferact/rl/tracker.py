@@ -116,15 +116,21 @@ def implied_clip_layout(motion: Motion, objects: tuple[ObjectSpec, ...]) -> Layo
     return Layout(())
 
 
-def support_frames(motion: Motion) -> tuple[str, np.ndarray]:
-    """('sit' or 'lie', bool mask of its frames): the support pose a clip's contact frames mostly hold."""
+def pose_support_frames(motion: Motion) -> dict[str, np.ndarray]:
+    """{'sit': mask, 'lie': mask}: the clip's supported frames (bool, per frame) in each support pose."""
     from inferact.motion.contact import estimate_contacts
     from inferact.motion.crop import POSE_LIE, POSE_SIT
 
     estimate = estimate_contacts(motion)
-    # pose holds int labels, not names; a lying clip sits on the edge first, so the pose with
-    # more supported frames names the object
-    by_kind = {kind: estimate.frames & (np.asarray(estimate.pose) == label) for kind, label in (("sit", POSE_SIT), ("lie", POSE_LIE))}
+    # pose holds int labels, not names
+    return {kind: estimate.frames & (np.asarray(estimate.pose) == label) for kind, label in (("sit", POSE_SIT), ("lie", POSE_LIE))}
+
+
+def support_frames(motion: Motion, by_kind: dict[str, np.ndarray] | None = None) -> tuple[str, np.ndarray]:
+    """('sit' or 'lie', bool mask of its frames): the support pose a clip's contact frames mostly hold
+    (of ``by_kind``, :func:`pose_support_frames`' masks, when the caller has them already)."""
+    by_kind = pose_support_frames(motion) if by_kind is None else by_kind
+    # a lying clip sits on the edge first, so the pose with more supported frames names the object
     kind = max(by_kind, key=lambda k: int(by_kind[k].sum()))
     return kind, by_kind[kind]
 
