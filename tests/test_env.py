@@ -211,3 +211,39 @@ def test_first_frame_starts_mix_frame_zero_into_reference_state_init():
     assert np.all(times[0.5][~first] > 0.0)
     with pytest.raises(InferactError, match="first_frame_start_prob"):
         EnvConfig(first_frame_start_prob=-0.1)
+
+
+def test_termination_scale_widens_training_bounds_and_evaluation_drops_it():
+    """env.termination_scale_start: the env carries the scale in its state (through resets), ends an
+    episode only past scale x termination_distance, the tracker's hook lowers it by env steps, and the
+    evaluation env has fixed 1x bounds."""
+    import dataclasses
+
+    from inferact.eval.tracking import EvalConfig, eval_env_config
+    from inferact.rl.tracker import termination_hook
+
+    config = dataclasses.replace(CONFIG, termination_scale_start=2.0, termination_anneal_timesteps=1000)
+    assert [config.termination_scale(n) for n in (0, 500, 1000, 5000)] == [2.0, 1.5, 1.0, 1.0]
+    layout = Layout((Slot("test_chair", Placement(0.0, 0.0, FACING_X)),))
+    env = NativeTrackingEnv([sitting_clip()], [seat_object()], layout, config)
+    reset, step = jax.jit(jax.vmap(lambda k: env.reset_to(k, 0, 0.0))), jax.jit(jax.vmap(env.step))
+    start = reset(jax.random.split(jax.random.PRNGKey(0), 2))
+    np.testing.assert_array_equal(np.asarray(start.info["termination_scale"]), [2.0, 2.0])
+    # env 1 is moved 0.8 m off its reference: past the 0.5 m bound, inside 2 x 0.5
+    start = start.replace(data=start.data.replace(qpos=start.data.qpos.at[1, 0].add(0.8)))
+    wide = step(start, _hold_pose_action(env))
+    np.testing.assert_array_equal(np.asarray(wide.metrics["terminated"]), [0.0, 0.0])
+    hook = termination_hook(config, batch_size=500)
+    train_state = SimpleNamespace(env_state=start, step=2, replace=lambda **kw: SimpleNamespace(**kw))
+    annealed = hook(train_state, None, {}).env_state
+    np.testing.assert_array_equal(np.asarray(annealed.info["termination_scale"]), [1.0, 1.0])
+    tight = step(annealed, _hold_pose_action(env))
+    np.testing.assert_array_equal(np.asarray(tight.metrics["terminated"]), [0.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(tight.info["termination_scale"]), [1.0, 1.0])  # kept through env 1's reset
+    assert termination_hook(CONFIG, 500) is None
+    evaluation = eval_env_config(config, EvalConfig())
+    assert not evaluation.anneals_termination and evaluation.termination_distance == CONFIG.termination_distance
+    for bad, message in ((dict(termination_scale_start=0.5), "termination_scale_start"),
+                         (dict(termination_anneal_timesteps=0), "termination_anneal_timesteps")):
+        with pytest.raises(InferactError, match=message):
+            dataclasses.replace(CONFIG, **bad)

@@ -74,10 +74,12 @@ class EvalReport:
 
 
 def eval_env_config(env_config, config: EvalConfig):
-    """The training env's settings for evaluation: start at frame 0, perturbed, no time limit."""
+    """The training env's settings for evaluation: start at frame 0, perturbed, no time limit, the
+    termination bounds at 1x (a training-only widening, ``termination_scale_start``, is dropped)."""
     return replace(
         env_config,
         reference_state_init=False,
+        termination_scale_start=1.0,
         init_pos_noise=config.init_pos_noise,
         init_joint_noise=config.init_joint_noise,
         episode_length=10**9,

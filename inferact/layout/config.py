@@ -139,6 +139,8 @@ class LayoutConfig:
         require(self.frame_value_interval >= 1, f"frame_value_interval={self.frame_value_interval} must be >= 1")
         require(self.env.num_slots >= 1, "layout generation needs env.num_slots >= 1 (the generator fills the slots)")
         require(self.env.layout_mode == "hold", "layout generation needs env.layout_mode=hold (the generator sets the layouts)")
+        require(not self.env.anneals_termination, "env.termination_scale_start is annealed by `inferact track train` "
+                "only; layout generation keeps the termination bounds fixed (leave it at 1)")
         require(self.ppo.checkpoint_env_state, "layout generation needs ppo.checkpoint_env_state=true (a resumed run "
                 "continues the layout window's episodes)")
         require(len(self.generator.hidden_sizes) >= 1 and len(self.frame_value.hidden_sizes) >= 1,

@@ -246,6 +246,8 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
     def progress_fn(env_steps: int, metrics: dict) -> None:
         it = int(metrics["iteration"])
         rec = {"kind": "train", "env_steps": env_steps, "train_seconds": prior["train_seconds"] + time.perf_counter() - start, **metrics}
+        if cfg.env.anneals_termination:
+            rec["termination_scale"] = cfg.env.termination_scale(env_steps)
         _append_jsonl(metrics_path, rec)
         bar.n = it
         post = {"steps": f"{env_steps / 1e6:.1f}M", "sps": f"{metrics.get('samples_per_s', float('nan')):.0f}",
@@ -261,7 +263,7 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
             run_eval(env_steps, it, params)
 
     result = train(env, cfg.ppo, progress_fn=progress_fn, checkpoint_dir=run_dir / "checkpoints", resume=resume,
-                   policy_params_fn=policy_params_fn,
+                   policy_params_fn=policy_params_fn, iteration_hook=termination_hook(cfg.env, cfg.ppo.batch_size),
                    init_fn=warm_start_init_fn(env, networks, cfg.warm_start, cfg.ppo, partial(_append_jsonl, metrics_path)))
     bar.close()
     iteration = int(jax.device_get(result.train_state.step))
@@ -274,6 +276,24 @@ def train_tracker(st: TrackerSetup, run_dir: Path, resume: bool = False, progres
     write_learning_curve(run_dir)
     atomic_write_json(run_dir / "summary.json", summary)  # last: its "finished" marks the run as done
     return summary
+
+
+def termination_hook(env_config: EnvConfig, batch_size: int):
+    """PPO iteration hook that sets every env's termination scale for the next iteration from the env
+    steps done (``env.termination_scale_start`` annealed to 1); None when the bounds are fixed. The
+    scale lives in the env state, so a checkpoint resumes it with the rest."""
+    if not env_config.anneals_termination:
+        return None
+
+    def hook(ts, extras, metrics):
+        import jax.numpy as jnp
+
+        info = ts.env_state.info
+        scale = env_config.termination_scale(int(ts.step) * batch_size)
+        info = {**info, "termination_scale": jnp.full_like(info["termination_scale"], scale)}
+        return ts.replace(env_state=ts.env_state.replace(info=info))
+
+    return hook
 
 
 def truncate_metrics(metrics_path: Path, checkpoint: Path | None, train_seconds: float) -> float:

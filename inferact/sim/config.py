@@ -55,6 +55,13 @@ class EnvConfig:
     on proc:sit:0.45 (cpu preset, 30 min) success went from 0.00 at 0.5 m to 0.75 (1.0 at 14 min)."""
     fall_height: float = 0.3
     """End the episode when the pelvis or head is this much (metres) lower than the reference's."""
+    termination_scale_start: float = 1.0
+    """Training only: both termination bounds (``termination_distance``, ``fall_height``) start at this
+    multiple and fall linearly to 1x over ``termination_anneal_timesteps`` env steps (1 = fixed
+    bounds). A looser tube lets an episode that lags through a hard transition (lie_down's sit-up)
+    go on to the states after it instead of ending there; evaluation always uses the 1x bounds."""
+    termination_anneal_timesteps: int = 10_000_000
+    """Env steps over which ``termination_scale_start`` falls to 1 (unused when it is 1)."""
     reference_state_init: bool = True
     """Start episodes at a random frame of a random clip; False = frame 0 of a random clip."""
     first_frame_start_prob: float = 0.0
@@ -88,6 +95,11 @@ class EnvConfig:
             (self.solver_iterations >= 1 and self.ls_iterations >= 1, "solver_iterations and ls_iterations must be >= 1"),
             (self.episode_length >= 1, f"episode_length must be >= 1, got {self.episode_length}"),
             (self.termination_distance > 0 and self.fall_height > 0, "termination_distance and fall_height must be > 0"),
+            (self.termination_scale_start >= 1.0,
+             f"env.termination_scale_start must be >= 1 (a multiple of the termination bounds), got {self.termination_scale_start}"),
+            (isinstance(self.termination_anneal_timesteps, int) and not isinstance(self.termination_anneal_timesteps, bool)
+             and self.termination_anneal_timesteps >= 1,
+             f"env.termination_anneal_timesteps must be a positive number of env steps, got {self.termination_anneal_timesteps!r}"),
             (self.layout_mode in ("hold", "random"), f"layout_mode must be 'hold' or 'random', got {self.layout_mode!r}"),
             (self.init_pos_noise >= 0 and self.init_joint_noise >= 0, "initial-state noise must be >= 0"),
             (0.0 <= self.first_frame_start_prob <= 1.0,
@@ -104,6 +116,18 @@ class EnvConfig:
     def resolved(self) -> "EnvConfig":
         """This config with ``backend='auto'`` made concrete (what a run records and compares)."""
         return self if self.backend != "auto" else dataclasses.replace(self, backend=default_backend())
+
+    @property
+    def anneals_termination(self) -> bool:
+        """Whether training widens the termination bounds at first (the env then carries the scale in its state)."""
+        return self.termination_scale_start != 1.0
+
+    def termination_scale(self, env_steps: int) -> float:
+        """The termination bounds' multiple after ``env_steps`` training env steps."""
+        if not self.anneals_termination:
+            return 1.0
+        done = min(1.0, env_steps / self.termination_anneal_timesteps)
+        return float(self.termination_scale_start + (1.0 - self.termination_scale_start) * done)
 
     @property
     def control_dt(self) -> float:

@@ -236,6 +236,8 @@ class TrackingEnvBase:
             "ref_frame_index": frame_index(self.library, motion_id, time_s),
             "scored_motion_id": motion_id,
         }
+        if self.config.anneals_termination:  # the trainer lowers it as training goes (tracker.termination_hook)
+            info["termination_scale"] = jnp.float32(self.config.termination_scale_start)
         return State(d, obs, zero, zero, {k: zero for k in METRIC_KEYS}, info)
 
     # ---- step --------------------------------------------------------------------------------
@@ -250,15 +252,16 @@ class TrackingEnvBase:
         reward, terms = tracking_reward(qpos, qvel, body_pos, ref.qpos, ref.qvel, ref.body_pos, cfg.reward)
         errors = jnp.linalg.norm(body_pos[_METRIC_IDS] - ref.body_pos[_METRIC_IDS], axis=-1)
         max_error = jnp.max(errors)
-        fell = (body_pos[_PELVIS, 2] < ref.body_pos[_PELVIS, 2] - cfg.fall_height) | (
-            body_pos[_HEAD, 2] < ref.body_pos[_HEAD, 2] - cfg.fall_height
+        scale = info.get("termination_scale", 1.0)
+        fell = (body_pos[_PELVIS, 2] < ref.body_pos[_PELVIS, 2] - scale * cfg.fall_height) | (
+            body_pos[_HEAD, 2] < ref.body_pos[_HEAD, 2] - scale * cfg.fall_height
         )
         steps = info["step"] + 1
         ref_next = sample_frame(self.library, motion_id, t + self.dt)
         obs = ob.observation(qpos, qvel, body_pos, ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
 
         bad = ~(jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel)) & jnp.all(jnp.isfinite(obs)) & jnp.isfinite(reward))
-        terminated = (max_error > cfg.termination_distance) | fell | bad
+        terminated = (max_error > scale * cfg.termination_distance) | fell | bad
         out_of_reference = t + self.dt > self._durations[motion_id] + 1e-4
         truncated = ((steps >= cfg.episode_length) | out_of_reference) & ~terminated
         done = terminated | truncated
@@ -285,6 +288,8 @@ class TrackingEnvBase:
             "ref_frame_index": frame_index(self.library, motion_id, t),
             "scored_motion_id": motion_id,
         }
+        if "termination_scale" in info:  # kept through resets: it follows training, not the episode
+            new_info["termination_scale"] = info["termination_scale"]
         return State(data, pick(fresh.obs, obs), reward.astype(jnp.float32), done.astype(jnp.float32), metrics, new_info)
 
 
