@@ -247,3 +247,27 @@ def test_termination_scale_widens_training_bounds_and_evaluation_drops_it():
                          (dict(termination_anneal_timesteps=0), "termination_anneal_timesteps")):
         with pytest.raises(InferactError, match=message):
             dataclasses.replace(CONFIG, **bad)
+
+
+def test_focus_starts_put_their_share_of_resets_inside_the_window():
+    """env.focus_start_prob / focus_start_window: that share of resets starts uniformly inside the window
+    (cut at the clip's end), beside the frame-0 share and the uniform rest; bad settings are one-line errors."""
+    import dataclasses
+
+    layout = Layout((Slot("test_chair", Placement(0.0, 0.0, FACING_X)),))
+    keys = jax.random.split(jax.random.PRNGKey(5), 400)
+    config = dataclasses.replace(CONFIG, first_frame_start_prob=0.25, focus_start_prob=0.5, focus_start_window=(2.0, 2.5))
+    env = NativeTrackingEnv([sitting_clip()], [seat_object()], layout, config)
+    times = np.asarray(jax.jit(jax.vmap(lambda k: env.reset(k).info["ref_time"]))(keys))
+    first, inside = times == 0.0, (times >= 2.0) & (times <= 2.5)
+    assert 0.17 < first.mean() < 0.33 and 0.5 < inside.mean() < 0.68  # 0.5 + the uniform quarter's 0.5 / 3 s
+    assert np.all(times <= float(env.library.duration[0]))
+    for bad, message in ((dict(focus_start_prob=0.8, first_frame_start_prob=0.25), "focus_start_prob"),
+                         (dict(focus_start_window=(2.0, 1.0)), "focus_start_window")):
+        with pytest.raises(InferactError, match=message):
+            dataclasses.replace(CONFIG, **bad)
+    with pytest.raises(InferactError, match="needs env.focus_start_window"):
+        NativeTrackingEnv([sitting_clip()], [seat_object()], layout, dataclasses.replace(CONFIG, focus_start_prob=0.3))
+    with pytest.raises(InferactError, match="after the end of a clip"):
+        NativeTrackingEnv([sitting_clip()], [seat_object()], layout,
+                          dataclasses.replace(CONFIG, focus_start_prob=0.3, focus_start_window=(5.0, 6.0)))

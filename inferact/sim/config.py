@@ -70,6 +70,12 @@ class EnvConfig:
     whole clip; when the middle of a clip is easier to hold than its opening (armchair: a long
     seated phase), uniform starts leave the opening to 1 frame in the clip's length. 0 = the
     paper's reference state init (paper/protocol.md, row 7c)."""
+    focus_start_prob: float = 0.0
+    """With reference state init, the share of episodes that start at a uniform time inside
+    ``focus_start_window`` instead (after the ``first_frame_start_prob`` share): more samples for a
+    clip's hardest stretch (lie_down's get-up) than uniform starts give it. 0 = off."""
+    focus_start_window: tuple[float, ...] = ()
+    """(start_s, end_s) of the clip time that ``focus_start_prob`` starts in (cut at each clip's end)."""
     init_pos_noise: float = 0.0
     """Uniform noise (+- metres) added to the initial root position x, y, z (0 = exact reference)."""
     init_joint_noise: float = 0.0
@@ -104,6 +110,11 @@ class EnvConfig:
             (self.init_pos_noise >= 0 and self.init_joint_noise >= 0, "initial-state noise must be >= 0"),
             (0.0 <= self.first_frame_start_prob <= 1.0,
              f"env.first_frame_start_prob must be in [0, 1], got {self.first_frame_start_prob}"),
+            (0.0 <= self.focus_start_prob <= 1.0 - self.first_frame_start_prob,
+             f"env.focus_start_prob must be in [0, 1 - first_frame_start_prob], got {self.focus_start_prob}"),
+            (len(self.focus_start_window) in (0, 2) and (not self.focus_start_window
+                                                        or 0.0 <= self.focus_start_window[0] < self.focus_start_window[1]),
+             f"env.focus_start_window must be two clip times start_s,end_s with 0 <= start_s < end_s, got {self.focus_start_window}"),
             (self.contact_distance <= 0.0, f"env.contact_distance must be <= 0 (signed distance, 0 = touching), got {self.contact_distance}"),
             (self.backend in BACKENDS, f"env.backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}"),
             (self.threads is None or (isinstance(self.threads, int) and not isinstance(self.threads, bool) and self.threads >= 1),

@@ -127,6 +127,13 @@ class TrackingEnvBase:
         )
         self.mj_model = self.world.model
         self._durations = self.library.duration
+        if config.focus_start_prob > 0:
+            if not config.focus_start_window:
+                raise InferactError(f"env.focus_start_prob={config.focus_start_prob} needs env.focus_start_window=START_S,END_S "
+                                    "(the clip time its starts fall in)")
+            if config.focus_start_window[0] >= float(np.min(np.asarray(self.library.duration))):
+                raise InferactError(f"env.focus_start_window={list(config.focus_start_window)} starts after the end of a "
+                                    f"clip ({float(np.min(np.asarray(self.library.duration))):.2f} s); give times inside every clip")
 
     # ---- sizes -------------------------------------------------------------------------------
     @property
@@ -189,8 +196,16 @@ class TrackingEnvBase:
             ids, q = self.motion_layout_ids[motion_id], self.motion_layout_q[motion_id]
         time = jnp.float32(0.0)
         if self.config.reference_state_init:
-            p_first = self.config.first_frame_start_prob
-            if p_first > 0:  # split only then: runs without it keep their random streams
+            p_first, p_focus = self.config.first_frame_start_prob, self.config.focus_start_prob
+            if p_focus > 0:
+                k_time, k_pick, k_focus = jax.random.split(k_time, 3)
+                duration = self._durations[motion_id]
+                a, b = self.config.focus_start_window
+                random_time = jax.random.uniform(k_time, ()) * duration
+                focus_time = jnp.minimum(jax.random.uniform(k_focus, (), minval=a, maxval=b), duration)
+                u = jax.random.uniform(k_pick, ())
+                time = jnp.where(u < p_first, 0.0, jnp.where(u < p_first + p_focus, focus_time, random_time))
+            elif p_first > 0:  # split only then: runs without it keep their random streams
                 k_time, k_first = jax.random.split(k_time)
                 random_time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
                 time = jnp.where(jax.random.uniform(k_first, ()) < p_first, 0.0, random_time)
