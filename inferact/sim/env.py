@@ -131,9 +131,10 @@ class TrackingEnvBase:
             if not config.focus_start_window:
                 raise InferactError(f"env.focus_start_prob={config.focus_start_prob} needs env.focus_start_window=START_S,END_S "
                                     "(the clip time its starts fall in)")
-            if config.focus_start_window[0] >= float(np.min(np.asarray(self.library.duration))):
+            shortest = float(np.min(np.asarray(self.library.duration)))
+            if config.focus_start_window[0] >= shortest:
                 raise InferactError(f"env.focus_start_window={list(config.focus_start_window)} starts after the end of a "
-                                    f"clip ({float(np.min(np.asarray(self.library.duration))):.2f} s); give times inside every clip")
+                                    f"clip ({shortest:.2f} s); give times inside every clip")
 
     # ---- sizes -------------------------------------------------------------------------------
     @property
@@ -197,20 +198,18 @@ class TrackingEnvBase:
         time = jnp.float32(0.0)
         if self.config.reference_state_init:
             p_first, p_focus = self.config.first_frame_start_prob, self.config.focus_start_prob
-            if p_focus > 0:
-                k_time, k_pick, k_focus = jax.random.split(k_time, 3)
-                duration = self._durations[motion_id]
-                a, b = self.config.focus_start_window
-                random_time = jax.random.uniform(k_time, ()) * duration
-                focus_time = jnp.minimum(jax.random.uniform(k_focus, (), minval=a, maxval=b), duration)
+            picks = p_first > 0 or p_focus > 0
+            if picks:  # split only then: runs without them keep their random streams
+                k_time, k_pick, *k_focus = jax.random.split(k_time, 3 if p_focus > 0 else 2)
+            duration = self._durations[motion_id]
+            time = jax.random.uniform(k_time, ()) * duration
+            if picks:  # one draw picks frame 0 (p_first), the focus window (p_focus) or the uniform time
                 u = jax.random.uniform(k_pick, ())
-                time = jnp.where(u < p_first, 0.0, jnp.where(u < p_first + p_focus, focus_time, random_time))
-            elif p_first > 0:  # split only then: runs without it keep their random streams
-                k_time, k_first = jax.random.split(k_time)
-                random_time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
-                time = jnp.where(jax.random.uniform(k_first, ()) < p_first, 0.0, random_time)
-            else:
-                time = jax.random.uniform(k_time, ()) * self._durations[motion_id]
+                if p_focus > 0:
+                    a, b = self.config.focus_start_window
+                    focus_time = jnp.minimum(jax.random.uniform(k_focus[0], (), minval=a, maxval=b), duration)
+                    time = jnp.where(u < p_first + p_focus, focus_time, time)
+                time = jnp.where(u < p_first, 0.0, time)
         return self.reset_to(rng, motion_id, time, ids, q, mask)
 
     def reset_to(self, rng: jax.Array, motion_id, time_s, ids=None, placements=None, mask=None) -> State:
