@@ -3,10 +3,13 @@
 
 On the native backend the env step calls MuJoCo through a host callback, and JAX never writes a
 program with a host callback to its persistent compile cache, so every process compiles its env
-reset, training iteration and evaluation anew. This times those compiles (and one run of each after
-them) for a preset, under whatever ``XLA_FLAGS`` the environment sets, so flags can be compared:
+reset, the training iteration's rollout program and evaluation anew. The iteration's update program
+holds no callback: the first process writes it to the cache (``JAX_COMPILATION_CACHE_DIR``, which
+``make`` sets) and later ones read it back. This times those compiles (and one run of each after
+them) for a preset, under whatever ``XLA_FLAGS`` the environment sets, so flags can be compared;
+run it twice with one cache folder to see the update program come from the cache:
 
-    python scripts/compile_time.py --preset smoke
+    JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache python scripts/compile_time.py --preset smoke
     XLA_FLAGS=--xla_backend_optimization_level=0 python scripts/compile_time.py --preset smoke
 
 Measured on the 2-core dev machine (results/README.md, "Benchmarks"): -O0 compiles a smoke iteration in
@@ -56,13 +59,21 @@ def main(argv=None) -> int:
     ts = ppo.init_train_state(env, nets, pc)
     iteration = ppo.make_training_iteration(env, nets, pc, None, donate=False)
     t0 = time.perf_counter()
-    compiled = iteration.jitted.lower(ts).compile()
-    compile_s = time.perf_counter() - t0
-    _, run_s = _timed(lambda s: compiled(s)[0].step, ts)
+    rollout = iteration.rollout_jitted.lower(ts.env_state, ts.episode, ts.model_params, ts.rng).compile()
+    rollout_compile_s = time.perf_counter() - t0
+    (env_state, episode, trans, finished, n_ended), rollout_s = _timed(rollout, ts.env_state, ts.episode, ts.model_params, ts.rng)
+    after = ts.replace(env_state=env_state, episode=episode)
+    t0 = time.perf_counter()
+    update = iteration.update_jitted.lower(after, trans, finished, n_ended).compile()
+    update_compile_s = time.perf_counter() - t0
+    _, update_s = _timed(lambda *a: update(*a)[0].step, after, trans, finished, n_ended)
     print(f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}; {args.preset} preset, {cfg.env.backend} backend, "
           f"{pc.num_envs} envs x {pc.unroll_length} steps, {pc.update_epochs} epochs")
     print(f"  env reset (vmapped): first call {reset_first:.1f} s, then {reset_again:.3f} s")
-    print(f"  training iteration: compile {compile_s:.1f} s, one run {run_s:.3f} s")
+    cache = jax.config.jax_compilation_cache_dir
+    print(f"  training iteration, rollout program: compile {rollout_compile_s:.1f} s, one run {rollout_s:.3f} s")
+    print(f"  training iteration, update program: compile {update_compile_s:.1f} s, one run {update_s:.3f} s "
+          f"(persistent cache: {cache or 'off'}; a second process finds this program there)")
     return 0
 
 

@@ -1,9 +1,13 @@
-"""PPO for the motion-imitation controller, one jitted function per iteration.
+"""PPO for the motion-imitation controller, two jitted programs per iteration.
 
 One iteration = rollout (``lax.scan`` over ``unroll_length`` steps of the
-vmapped env) + GAE + ``update_epochs x num_minibatches`` Adam steps + the
-observation-normaliser update, all inside ONE ``jax.jit`` with the train
-state donated, so nothing leaves the device between iterations. Every rollout
+vmapped env) in one ``jax.jit``, then GAE + ``update_epochs x num_minibatches``
+Adam steps + the observation-normaliser update in a second, with the train
+state donated, so nothing leaves the device between iterations. Two programs,
+not one, because only the rollout holds the env: on the native backend it
+holds a host callback, which JAX never writes to its persistent compile cache,
+and the update (most of the compile) would share that fate inside one program.
+Apart, the update is compiled once per machine, not once per process. Every rollout
 array keeps the env batch as its leading axis (after the time axis in the
 scan output), which is the axis :mod:`inferact.rl.sharding` splits over the
 devices (``config.devices``; all visible by default): env state and rollouts
@@ -19,7 +23,7 @@ lambda-GAE (its value targets equal ours; tests/test_brax_parity.py).
 
 Hooks for the layout generator / frame value network:
 ``rollout_extras_fn(rollout: Rollout) -> pytree`` runs INSIDE the jitted
-iteration and its result is returned per iteration (keep it small: per-env
+update and its result is returned per iteration (keep it small: per-env
 sums, not whole rollouts); ``iteration_hook(train_state, extras, metrics) ->
 train_state`` runs in Python after each iteration and may replace parts of the
 state (e.g. write new layouts into ``env_state``).
@@ -275,13 +279,18 @@ def make_training_iteration(env, networks: PPONetworks, config: PPOConfig,
         (params, opt_state, _), stats = jax.lax.scan(minibatch_step, (params, opt_state, normalizer), shuffled)
         return (params, opt_state, normalizer, data), stats
 
-    def iteration(ts: TrainState):
-        key, k_roll, k_sgd = jax.random.split(ts.rng, 3)
-        params = ts.model_params
+    def rollout(env_state, episode, params, rng):
+        _, k_roll, _ = jax.random.split(rng, 3)
         (env_state, episode, _), (trans, finished, n_ended) = jax.lax.scan(
-            rollout_step, (ts.env_state, ts.episode, params), jax.random.split(k_roll, unroll))
+            rollout_step, (env_state, episode, params), jax.random.split(k_roll, unroll))
+        return env_state, episode, trans, finished, n_ended
+
+    def update(ts: TrainState, trans: Transition, finished, n_ended):
+        """``ts`` holds the rollout's final env state and episode tracker already."""
+        key, _, k_sgd = jax.random.split(ts.rng, 3)
+        params = ts.model_params
         values = networks.value_fn(params, trans.obs)
-        bootstrap = networks.value_fn(params, env_state.obs)
+        bootstrap = networks.value_fn(params, ts.env_state.obs)
         advantages, returns = compute_gae(cfg.reward_scaling * trans.reward, values, bootstrap, trans.done,
                                           trans.truncation, cfg.discount, cfg.gae_lambda)
         # Env-major flattening: sample i*T + t is env i, step t (env axis stays leading).
@@ -310,17 +319,21 @@ def make_training_iteration(env, networks: PPONetworks, config: PPOConfig,
             "episode_count": jnp.sum(n_ended),
         }
         extras = rollout_extras_fn(Rollout(trans, values, bootstrap, advantages, returns)) if rollout_extras_fn else {}
-        new_ts = TrainState(policy_params=opt_params["policy"], value_params=opt_params["value"],
-                            opt_state=opt_state, normalizer=normalizer, env_state=env_state, episode=episode,
-                            rng=key, step=ts.step + 1)
+        new_ts = ts.replace(policy_params=opt_params["policy"], value_params=opt_params["value"],
+                            opt_state=opt_state, normalizer=normalizer, rng=key, step=ts.step + 1)
         return new_ts, metrics, extras
 
-    jitted = jax.jit(iteration, donate_argnums=(0,) if donate else ())
+    # The rollout consumes the old env state and episode tracker; the update consumes the rest.
+    rollout_jitted = jax.jit(rollout, donate_argnums=(0, 1) if donate else ())
+    update_jitted = jax.jit(update, donate_argnums=(0,) if donate else ())
 
     def placed_iteration(ts: TrainState):
-        return jitted(sharding.place_train_state(ts, mesh))
+        ts = sharding.place_train_state(ts, mesh)
+        env_state, episode, trans, finished, n_ended = rollout_jitted(ts.env_state, ts.episode, ts.model_params, ts.rng)
+        return update_jitted(ts.replace(env_state=env_state, episode=episode), trans, finished, n_ended)
 
-    placed_iteration.jitted = jitted
+    placed_iteration.rollout_jitted = rollout_jitted
+    placed_iteration.update_jitted = update_jitted
     placed_iteration.mesh = mesh
     return placed_iteration
 

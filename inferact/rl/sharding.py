@@ -1,7 +1,8 @@
 """Data-parallel PPO over every visible device: mesh, placements, per-env compute, shuffles.
 
-Design (one jitted iteration, GSPMD): the training iteration stays ONE ``jax.jit``
-over a 1-D :class:`~jax.sharding.Mesh` with axis ``"data"``. The env state, the
+Design (jitted iteration programs, GSPMD): the training iteration's two ``jax.jit``
+programs (rollout, update; :mod:`inferact.rl.ppo`) run over a 1-D
+:class:`~jax.sharding.Mesh` with axis ``"data"``. The env state, the
 episode tracker and hence every rollout array are sharded on their leading env
 axis (``NamedSharding(mesh, P("data"))``); parameters, optimiser state, normaliser
 and RNG are replicated. With these placements XLA's SPMD partitioner turns every

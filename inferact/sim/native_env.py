@@ -3,7 +3,8 @@
 Same class contract and the same JAX functions as the MJX env (everything in
 :class:`inferact.sim.env.TrackingEnvBase`); only the physics differs. The physics step runs
 on the host through ``jax.pure_callback`` inside the jitted, vmapped step, so the PPO
-iteration stays one jitted program (rollout, GAE and update), checkpoints hold the same
+iteration stays jitted (the rollout program; GAE and the update are a second program, which
+alone can enter JAX's persistent compile cache), checkpoints hold the same
 kind of state, and hooks, evaluation and the progress bar need no second trainer. Under
 ``vmap`` the callback is called once for the whole batch (``vmap_method="broadcast_all"``),
 which is where the threading happens (:class:`inferact.sim.native_physics.NativePhysics`).
