@@ -11,6 +11,13 @@ It also prints the support each supported pose of the clip implies on its own (a
 on the edge before it stands up), and, over the tracker's support frames, the lowest point of each
 body part (the median over those frames of its covering spheres' lowest point): on one flat support
 the parts that rest on it are level, so a spread between them is a pose that no flat top fits.
+
+With ``--gaps`` it also prints, every few frames, how far the reference body is from the tracker's
+object and from the floor (the deepest of its covering spheres; negative: the gap to the nearest),
+and the runs of frames where nothing is within ``--gap`` metres: stretches where the simulated
+character, put in the reference pose, has nothing to rest on and drops:
+
+    python scripts/implied_support.py --motion ../shared/data/motions/lie_down.npy --gaps 12 18.5
 """
 
 from __future__ import annotations
@@ -25,7 +32,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--motion", required=True, help="a clip file, as for track train (cropped as the tracker crops it)")
+    parser.add_argument("--gaps", type=float, nargs=2, metavar=("START_S", "END_S"),
+                        help="also print the body's distance to the object and the floor over this stretch of the clip")
+    parser.add_argument("--gap", type=float, default=0.03, help="with --gaps: a frame counts as unsupported when "
+                        "every part of the body is farther than this from both (metres, default 0.03: above the "
+                        "1-3 cm that a SAMP clip's standing feet float)")
+    parser.add_argument("--every", type=int, default=6, help="with --gaps: print every this many frames (default 6)")
     args = parser.parse_args(argv)
+    if args.gaps is not None and not (0 <= args.gaps[0] < args.gaps[1]):
+        parser.error("--gaps needs START_S < END_S, both >= 0")
+    if args.gap <= 0 or args.every < 1:
+        parser.error("--gap must be > 0 and --every >= 1")
 
     from inferact.errors import InferactError
     from inferact.rl.tracker import MIN_SUPPORT_FRAMES, TrackConfig, load_motion_spec, pose_support_frames, support_frames
@@ -51,7 +68,37 @@ def main(argv=None) -> int:
     print(f"  lowest point of each body part over the {kind} frames (m; the {spec.name} top is {spec.support_height:.3f}):")
     for part, z in sorted(lowest_points(motion, frames).items(), key=lambda item: item[1]):
         print(f"    {part:<16} {z:.3f}")
+    if args.gaps is not None:
+        print_gaps(motion, spec, layout.slots[0].placement, args.gaps, args.gap, args.every)
     return 0
+
+
+def print_gaps(motion, spec, placement, window, gap: float, every: int) -> None:
+    """Per frame of ``window`` (seconds), the body's depth into ``spec`` and into the floor, and the unsupported runs."""
+    import numpy as np
+
+    from inferact.scene.reference_clearance import character_spheres, deepest_penetration
+
+    first = int(round(window[0] * motion.fps))
+    last = min(motion.num_frames - 1, int(round(window[1] * motion.fps)))
+    centres, radii = character_spheres(motion.qpos[first:last + 1])
+    into_object = deepest_penetration(spec, placement, centres, radii)
+    into_floor = (radii - centres[..., 2]).max(axis=1)
+    print(f"  depth of the reference body into the {spec.name} and into the floor, frames {first}-{last} "
+          f"(m; negative: the gap to the nearest part):")
+    for k in range(0, last - first + 1, every):
+        print(f"    frame {first + k:4d} ({(first + k) / motion.fps:5.2f} s)  object {into_object[k]:+.3f}  floor {into_floor[k]:+.3f}")
+    nearest = -np.maximum(into_object, into_floor)  # the gap to the nearer support
+    unsupported = nearest > gap
+    if unsupported.any():
+        idx = np.flatnonzero(unsupported)
+        runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+        print(f"  nothing within {gap:.3f} m ({int(unsupported.sum())} frames, {unsupported.sum() / motion.fps:.2f} s in all):")
+        for run in runs:
+            print(f"    frames {first + run[0]}-{first + run[-1]} ({(first + run[0]) / motion.fps:.2f}-{(first + run[-1]) / motion.fps:.2f} s): "
+                  f"the nearest support up to {nearest[run].max():.3f} m away")
+    else:
+        print(f"  every frame has a part within {gap:.3f} m of the {spec.name} or the floor")
 
 
 def frame_runs(mask) -> str:
