@@ -77,17 +77,21 @@ def print_gaps(motion, spec, placement, window, gap: float, every: int) -> None:
     """Per frame of ``window`` (seconds), the body's depth into ``spec`` and into the floor, and the unsupported runs."""
     import numpy as np
 
-    from inferact.scene.reference_clearance import character_spheres, deepest_penetration
+    from inferact.character import skeleton as sk
+    from inferact.scene.reference_clearance import character_spheres, deepest_penetration, sphere_geoms
 
     first = int(round(window[0] * motion.fps))
     last = min(motion.num_frames - 1, int(round(window[1] * motion.fps)))
     centres, radii = character_spheres(motion.qpos[first:last + 1])
     into_object = deepest_penetration(spec, placement, centres, radii)
     into_floor = (radii - centres[..., 2]).max(axis=1)
+    pelvis = sk.GEOM_NAMES.index("pelvis")
+    pelvis_bottom = (centres[..., 2] - radii)[:, sphere_geoms() == pelvis].min(axis=1)
     print(f"  depth of the reference body into the {spec.name} and into the floor, frames {first}-{last} "
           f"(m; negative: the gap to the nearest part):")
     for k in range(0, last - first + 1, every):
-        print(f"    frame {first + k:4d} ({(first + k) / motion.fps:5.2f} s)  object {into_object[k]:+.3f}  floor {into_floor[k]:+.3f}")
+        print(f"    frame {first + k:4d} ({(first + k) / motion.fps:5.2f} s)  object {into_object[k]:+.3f}  floor {into_floor[k]:+.3f}  "
+              f"pelvis lowest point {pelvis_bottom[k]:.3f} (top {spec.support_height:.3f})")
     nearest = -np.maximum(into_object, into_floor)  # the gap to the nearer support
     unsupported = nearest > gap
     if unsupported.any():
