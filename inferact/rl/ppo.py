@@ -6,8 +6,9 @@ Adam steps + the observation-normaliser update in a second, with the train
 state donated, so nothing leaves the device between iterations. Two programs,
 not one, because only the rollout holds the env: on the native backend it
 holds a host callback, which JAX never writes to its persistent compile cache,
-and the update (most of the compile) would share that fate inside one program.
-Apart, the update is compiled once per machine, not once per process. Every rollout
+and the update (a third of the compile: 6.8 s of 19 s for the smoke preset on 2 cores,
+``scripts/compile_time.py``) would share that fate inside one program. Apart, the
+update is compiled once per cache folder, not once per process. Every rollout
 array keeps the env batch as its leading axis (after the time axis in the
 scan output), which is the axis :mod:`inferact.rl.sharding` splits over the
 devices (``config.devices``; all visible by default): env state and rollouts
