@@ -82,6 +82,9 @@ def print_gaps(motion, spec, placement, window, gap: float, every: int) -> None:
 
     first = int(round(window[0] * motion.fps))
     last = min(motion.num_frames - 1, int(round(window[1] * motion.fps)))
+    if first > last:
+        raise SystemExit(f"--gaps starts at {window[0]:g} s, after the clip's end ({(motion.num_frames - 1) / motion.fps:.2f} s); "
+                         "give a start inside the clip")
     centres, radii = character_spheres(motion.qpos[first:last + 1])
     into_object = deepest_penetration(spec, placement, centres, radii)
     into_floor = (radii - centres[..., 2]).max(axis=1)
@@ -95,8 +98,7 @@ def print_gaps(motion, spec, placement, window, gap: float, every: int) -> None:
     nearest = -np.maximum(into_object, into_floor)  # the gap to the nearer support
     unsupported = nearest > gap
     if unsupported.any():
-        idx = np.flatnonzero(unsupported)
-        runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+        runs = true_runs(unsupported)
         print(f"  nothing within {gap:.3f} m ({int(unsupported.sum())} frames, {unsupported.sum() / motion.fps:.2f} s in all):")
         for run in runs:
             print(f"    frames {first + run[0]}-{first + run[-1]} ({(first + run[0]) / motion.fps:.2f}-{(first + run[-1]) / motion.fps:.2f} s): "
@@ -105,13 +107,17 @@ def print_gaps(motion, spec, placement, window, gap: float, every: int) -> None:
         print(f"  every frame has a part within {gap:.3f} m of the {spec.name} or the floor")
 
 
-def frame_runs(mask) -> str:
-    """'83-92, 94-453': the runs of consecutive true frames."""
+def true_runs(mask) -> list:
+    """The runs of consecutive true entries of ``mask``, each as an array of its indices."""
     import numpy as np
 
     idx = np.flatnonzero(mask)
-    runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
-    return ", ".join(f"{r[0]}-{r[-1]}" for r in runs)
+    return np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+
+
+def frame_runs(mask) -> str:
+    """'83-92, 94-453': the runs of consecutive true frames."""
+    return ", ".join(f"{r[0]}-{r[-1]}" for r in true_runs(mask))
 
 
 def lowest_points(motion, frames) -> dict:
