@@ -7,7 +7,7 @@ PRESET ?= smoke
 MOTIONS ?=
 RUN    ?=
 MOTION ?=
-ROOT   ?= runs
+ROOT   ?= $(if $(filter smoke,$(PRESET)),runs,runs/$(PRESET))
 EXECUTOR ?= local
 ADDRESS ?=
 STORAGE ?=
@@ -24,7 +24,7 @@ help:
 	@echo "make test-all - set up, then run every test, the slow end-to-end ones too (Ray, interrupts, resumes, learning; CI runs this)"
 	@echo "make bench  - physics and PPO throughput benchmark (writes results/bench/)"
 	@echo "make view RUN=runs/...  - open a run's Rerun recording"
-	@echo "make view-compare MOTION=NAME [ROOT=runs]  - open the Table 1 comparison recording of a motion (reference + every method)"
+	@echo "make view-compare MOTION=NAME [ROOT=runs or runs/PRESET]  - open the Table 1 comparison recording of a motion (reference + every method)"
 	@echo "make reproduce-table1 [PRESET=smoke|cpu|paper] [MOTIONS=DIR] [EXECUTOR=local|ray] [ADDRESS=HEAD] [STORAGE=DIR]"
 	@echo "                     - run (or reuse) the Table 1 suite; writes table1.md/.csv/.tex (EXECUTOR=ray: on a Ray cluster)"
 	@echo "make ablation-curves [PRESET=smoke|cpu|paper] [MOTIONS=DIR] [EXECUTOR=...] [ADDRESS=...] [STORAGE=...]"

@@ -182,3 +182,22 @@ def test_budget_and_curve_interval_go_to_the_launch_not_the_identity(tmp_path, m
     assert "curve_interval=25" in args.set and args.minutes == 30.0
     assert all(json.loads((c.run_dir / "cell.json").read_text()) == c.identity() for c in cells)
     assert "curve_interval=25" not in json.dumps(cells[2].identity())
+
+
+def test_presets_keep_their_cells_in_separate_default_roots(tmp_path):
+    """Smoke and cpu cells share folder names (suite/method/motion/seed) but not configurations: without --root
+    the cpu suite must not land in the smoke suite's runs/, where it would be refused as a different run."""
+    from inferact.harness.suite_cli import default_root
+
+    folder = tmp_path / "clips"
+    folder.mkdir()
+    save_npz(synthesize("sit", 0.45), folder / "my_sit.npz")
+    motions = folder_motions(folder)
+    roots = {p: tmp_path / default_root(p) for p in PRESETS}
+    assert roots["smoke"] == tmp_path / "runs"  # the README's smoke paths (runs/table1/results/) stay as they are
+    dirs = {p: {c.run_dir for c in expand_suite("table1", p, root=roots[p], program=PROGRAM, motions=motions)} for p in PRESETS}
+    assert all(dirs.values())
+    for p in PRESETS:
+        for q in PRESETS:
+            if p != q:
+                assert not dirs[p] & dirs[q], (p, q)

@@ -211,6 +211,12 @@ def write_comparison_rrd(cells, motion, ref, ref_layout, objects, path: Path) ->
     return write_comparison_recording(path, motion.name, panels, objects, ref.fps)
 
 
+def default_root(preset: str) -> str:
+    """Where a suite's run folders go without --root: runs/ for smoke, runs/<preset>/ for the others, so the
+    cells of two presets (same folder names, other configurations) never meet in one folder."""
+    return "runs" if preset == "smoke" else f"runs/{preset}"
+
+
 def _results_dir(args, suite: str) -> Path:
     if args.results:
         return Path(args.results)
@@ -288,6 +294,8 @@ def cmd_suite(args) -> int:
 
     started = time.perf_counter()
     suite = args.suite_command
+    if args.root is None:
+        args.root = default_root(args.preset)
     preset = get_preset(args.preset)
     program = (sys.executable, "-m", "inferact")
     root = check_output_folder(args.root, "--root")
@@ -469,8 +477,8 @@ def register(sub) -> None:
         t.add_argument("--curve-interval", type=int, default=None,
                        help="layout runs: a curve point every N iterations (default: num_iterations / 10; set it with --minutes)")
         t.add_argument("--no-procedural", action="store_true", help="table1 on clips: skip the procedural runs of table1_procedural")
-        t.add_argument("--root", "--storage", dest="root", default="runs", metavar="DIR",
-                       help="where run folders go (default runs/); with --executor ray on several machines, a shared "
+        t.add_argument("--root", "--storage", dest="root", default=None, metavar="DIR",
+                       help="where run folders go (default runs/ at --preset smoke, runs/PRESET/ otherwise); with --executor ray on several machines, a shared "
                             "filesystem every node mounts at the same path (a relative path is taken from the current "
                             "folder, which must then be on it too)")
         t.add_argument("--executor", default="local", choices=("local", "ray"),

@@ -166,6 +166,12 @@ CPU_HOLD_STEPS = 128
 """Control steps a layout is held at the cpu preset (paper: 512): 4x the generator updates per hour."""
 CPU_BASELINE_BINS = 8
 """Start-time bins of the generator's baseline at the cpu preset (see GeneratorConfig.baseline_bins)."""
+CPU_ENTROPY_COEF = 0.2
+"""Entropy bonus of the generator's object categorical at the cpu preset (default 0.01). With 256 envs a
+window holds ~8 samples per object and advantages are normalised to unit std, so at 0.01 the categorical
+collapsed (p 0.05 -> 0.99 in 80 windows, armchair cell at 7253be7) onto the object whose placement had
+converged first, before the placement of the others or the controller could tell seats apart. At 0.2 an
+object has to lead by ~1 std of advantage to hold p = 0.9 (paper/protocol.md row 17)."""
 CPU_CURVE_INTERVAL = 150
 """Iterations between ablation-curve points at the cpu preset (1.2M env steps; ~10 points in an hour-long cell)."""
 
@@ -181,7 +187,7 @@ PRESET_LOOP = {
     # 256 envs and an hour give ~30 windows of 512 steps (one generator update each) against the paper's
     # thousands of envs, too few for the categorical to leave uniform (paper/protocol.md)
     "cpu": {"env": CPU_ENV, "hold_steps": CPU_HOLD_STEPS, "curve_interval": CPU_CURVE_INTERVAL,
-            "generator": {"baseline_bins": CPU_BASELINE_BINS}},
+            "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF}},
     "paper": {},
 }
 
