@@ -24,6 +24,7 @@ def test_smoke_run_writes_every_output(run_dir):
     for name in OUTPUTS:
         assert (run_dir / name).is_file(), name
     assert [p.name for p in (run_dir / "checkpoints").iterdir()] and not (run_dir / "layout_checkpoints").exists()
+    assert json.loads((run_dir / "config.json").read_text())["kind"] == "layout"  # recorded, not guessed from keys
     assert all((p / "layout.npz").is_file() for p in (run_dir / "checkpoints").iterdir())  # the generator's state inside
     dist = json.loads((run_dir / "generator.json").read_text())
     slot = dist["motions"][0]["slots"][0]

@@ -36,6 +36,7 @@ def test_train_writes_every_output(run_dir):
     assert clip["layout"]["slots"][0]["object"]  # the motion's implied chair
     assert summary["env_steps"] == 32
     assert any((run_dir / "checkpoints").iterdir())
+    assert json.loads((run_dir / "config.json").read_text())["kind"] == "track"  # recorded, not guessed from keys
 
 
 def test_train_writes_a_tensorboard_event_file_with_the_curve_scalars(run_dir):

@@ -147,10 +147,12 @@ _CONFIGS: dict[tuple, dict] = {}
 
 def config_digest(config: dict) -> str:
     """sha256 of a run's config without :data:`DERIVED_CONFIG_KEYS`, motion paths as file stems and the layout file
-    (a SUMMON run folder's path) left out."""
+    (a SUMMON run folder's path) and the recorded run kind left out."""
     import hashlib
 
-    d = json.loads(json.dumps(config))
+    from inferact.runs.run_kind import without_kind
+
+    d = json.loads(json.dumps(without_kind(config)))
     for keys in DERIVED_CONFIG_KEYS:
         node = d
         for k in keys[:-1]:

@@ -408,12 +408,13 @@ def method_label(run_dir: Path) -> str:
         labels = {m.name: m.label for m in SUITES.get(ident.get("suite"), ())}
         if ident.get("method") in labels:
             return labels[ident["method"]]
-    config = run_dir / "config.json"
-    if config.is_file():
-        variant = json.loads(config.read_text()).get("variant")
-        if variant:
-            return f"layout run ({variant})"
-    return "SUMMON in physics" if (run_dir / "tracker").is_dir() else "tracker"
+    from inferact.runs.run_kind import run_kind
+
+    config = json.loads((run_dir / "config.json").read_text()) if (run_dir / "config.json").is_file() else {}
+    kind = run_kind(config) if config else ("summon_physics" if (run_dir / "tracker").is_dir() else "track")
+    if kind == "layout":
+        return f"layout run ({config.get('variant')})"
+    return {"summon_physics": "SUMMON in physics", "summon": "SUMMON"}.get(kind, "tracker")
 
 
 def cmd_media(args) -> int:

@@ -63,7 +63,7 @@ def _train(args, st, out: Path, config_dict: dict) -> int:
                   f"std ({rec['std_xy'][0]:.2f}, {rec['std_xy'][1]:.2f}) m{gt}")
 
     # check_resumable: a checkpoint without the generator's state is refused before anything is written
-    summary = train_command.run_training(args, out, config_dict, cfg.env, cfg.ppo.num_envs,
+    summary = train_command.run_training(args, out, "layout", config_dict, cfg.env, cfg.ppo.num_envs,
                                          lambda resume: train_layout(st, out, resume=resume, progress=not args.quiet),
                                          outputs=outputs, check_resume=check_resumable, announce=announce)
     if summary is None:  # finished before

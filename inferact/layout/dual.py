@@ -493,9 +493,10 @@ def config_from_dict(d: dict) -> LayoutConfig:
     from inferact.eval.tracking import EvalConfig
     from inferact.layout.config import FrameValueConfig, GeneratorConfig, PriorConfig
     from inferact.rl.config import PPOConfig, WarmStartConfig
+    from inferact.runs.run_kind import without_kind
     from inferact.sim.config import env_config_from_dict
 
-    d = dict(d)
+    d = without_kind(d)
     env = env_config_from_dict(d.pop("env"))
     g, f = dict(d.pop("generator")), dict(d.pop("frame_value"))
     g["hidden_sizes"], f["hidden_sizes"] = tuple(g["hidden_sizes"]), tuple(f["hidden_sizes"])

@@ -50,7 +50,7 @@ def _train(args, st, out: Path) -> int:
             slots = ", ".join(f"{s.object} at ({s.placement.x:.2f}, {s.placement.y:.2f}, yaw {s.placement.yaw:.2f})" for s in layout.slots) or "no object"
             print(f"{name}: {st.motions[st.names.index(name)].num_frames} frames; {slots}")
 
-    summary = train_command.run_training(args, out, config_to_dict(cfg), cfg.env, cfg.ppo.num_envs,
+    summary = train_command.run_training(args, out, "track", config_to_dict(cfg), cfg.env, cfg.ppo.num_envs,
                                          lambda resume: train_tracker(st, out, resume=resume, progress=not args.quiet),
                                          announce=announce)
     if summary is None:  # finished before

@@ -428,9 +428,10 @@ def config_to_dict(config: TrackConfig) -> dict:
 
 def config_from_dict(d: dict) -> TrackConfig:
     """Inverse of :func:`config_to_dict` (a run folder's ``config.json``)."""
+    from inferact.runs.run_kind import without_kind
     from inferact.sim.config import env_config_from_dict
 
-    d = dict(d)
+    d = without_kind(d)
     env = env_config_from_dict(d.pop("env"))
     return TrackConfig(
         **{**d, "motions": tuple(d["motions"]), "ppo": PPOConfig.from_dict(d["ppo"]), "eval": EvalConfig(**d["eval"]),

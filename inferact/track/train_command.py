@@ -24,11 +24,12 @@ from inferact.rl.cpu_stall import warn_if_cpu_stall_risk
 from inferact.runs import resume as rs
 from inferact.runs.atomic import atomic_write_json
 from inferact.runs.run_dir import TRAINING_FINISHED, available_threads, run_segment
+from inferact.runs.run_kind import with_kind, without_kind
 
 
 def identity(config_dict: dict) -> dict:
-    """The part of a config that defines a run (a wall-time budget does not)."""
-    d = json.loads(json.dumps(config_dict))
+    """The part of a config that defines a run (a wall-time budget and the recorded run kind do not)."""
+    d = json.loads(json.dumps(without_kind(config_dict)))
     d["ppo"].pop("max_train_seconds", None)
     return d
 
@@ -72,12 +73,13 @@ def finished(meta: dict, summary: dict) -> None:
     meta[TRAINING_FINISHED] = bool(summary["finished"])
 
 
-def run_training(args, out: Path, config_dict: dict, env_config, num_envs: int, train: Callable[[bool], dict],
+def run_training(args, out: Path, kind: str, config_dict: dict, env_config, num_envs: int, train: Callable[[bool], dict],
                  outputs: Iterable[str] = rs.RUN_OUTPUTS, check_resume: Callable[[Path], None] | None = None,
                  announce: Callable[[bool], None] | None = None) -> dict | None:
     """The training command's run in ``out`` (its lock held): FINISHED prints so and returns None; otherwise
-    ``check_resume(out)`` on a resume, the CPU-stall warning, config.json, ``announce(resume)`` and
-    ``train(resume) -> summary`` in one segment. ``args`` gives ``resume``, ``force``."""
+    ``check_resume(out)`` on a resume, the CPU-stall warning, config.json (with the run ``kind``, see
+    :mod:`inferact.runs.run_kind`), ``announce(resume)`` and ``train(resume) -> summary`` in one segment. ``args``
+    gives ``resume``, ``force``."""
     mode = training_mode(out, config_dict, resume=args.resume, force=args.force, outputs=outputs)
     if mode == rs.FINISHED:
         print(rs.finished_message(out, args.resume))
@@ -86,7 +88,7 @@ def run_training(args, out: Path, config_dict: dict, env_config, num_envs: int, 
     if resume and check_resume is not None:
         check_resume(out)  # refused before anything is written
     warn_if_cpu_stall_risk(num_envs, env_config.backend)
-    atomic_write_json(out / "config.json", config_dict)
+    atomic_write_json(out / "config.json", with_kind(config_dict, kind))
     if announce is not None:
         announce(resume)
     with training_segment(out, env_config) as meta:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from inferact.errors import InferactError
+from inferact.runs.run_kind import run_kind
 from inferact.scene.types import Layout
 
 STEP_KEYS = ("reward", "contact", "max_body_error", "fell", "terminated")
@@ -143,7 +144,7 @@ def load_controller(run_dir: str | Path):
     if latest is None:
         raise InferactError(f"{run_dir} has no controller checkpoint yet; train (or resume) it first")
     d = json.loads(config_path.read_text())
-    if "variant" in d and "generator" in d:
+    if run_kind(d) == "layout":
         from inferact.layout.dual import config_from_dict, setup
         from inferact.layout.outputs import most_probable_layouts
 
