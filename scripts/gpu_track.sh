@@ -61,7 +61,7 @@ train_to() {  # $1: total training minutes to reach, or "end" (as far as the dea
   ( while sleep 30; do cp "$RUN/metrics.jsonl" "$OUT/" 2>/dev/null; done ) &
   local copier=$!
   timeout "$call_s" python3 -m inferact track train --motion "$@" --layout auto --preset paper --seed 0 --out "$RUN" \
-    --minutes "$minutes" --quiet --set env.backend=mjx env.solver_iterations=2 env.ls_iterations=4 eval_interval=40 \
+    --minutes "$minutes" --quiet --set env.backend=mjx env.physics.iterations=2 env.physics.ls_iterations=4 eval_interval=40 \
     ppo.checkpoint_env_state=false ppo.keep_checkpoints=1 ${TRACK_SET:-} 2>&1 | nowarp | tee -a "$LOG"
   kill "$copier" 2>/dev/null
   cp "$RUN/metrics.jsonl" "$OUT/" 2>/dev/null

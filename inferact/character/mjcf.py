@@ -16,24 +16,40 @@ import mujoco
 import numpy as np
 
 from inferact.character import skeleton as sk
+from inferact.errors import InferactError
+
+
+SOLVERS = ("Newton", "CG", "PGS")
 
 
 @dataclass(frozen=True)
 class PhysicsOptions:
-    """Simulation settings shared by every model the project builds."""
+    """Simulation settings shared by every model the project builds: the one place they are declared. A run's
+    config holds them as ``env.physics.*`` (``--set env.physics.iterations=2``) and :func:`world_xml` writes them
+    into the MJCF's ``<option>`` and contact pairs, so both backends step the same physics."""
 
     timestep: float = 1.0 / 120.0
-    """Physics step in seconds (120 Hz; control runs every ``substeps`` steps)."""
+    """Physics step in seconds (120 Hz; control runs every ``env.substeps`` steps)."""
     solver: str = "Newton"
     """MuJoCo's constraint solver (``<option solver=...>``): Newton, CG or PGS."""
     iterations: int = 4
-    """Solver iterations per step (fewer is faster; NaN-safe resets cover the rare blow-up)."""
+    """Solver iterations per physics step (fewer is faster; NaN-safe resets cover the rare blow-up)."""
     ls_iterations: int = 6
     """Line-search iterations per solver iteration."""
     friction: float = 1.0
     """Sliding friction of every contact pair."""
-    offscreen_size: tuple[int, int] = (640, 480)
-    """Off-screen framebuffer width and height for rendering."""
+
+    def __post_init__(self):
+        checks = [
+            (self.timestep > 0, f"env.physics.timestep must be > 0 seconds, got {self.timestep}"),
+            (self.solver in SOLVERS, f"env.physics.solver must be one of {', '.join(SOLVERS)}, got {self.solver!r}"),
+            (self.iterations >= 1 and self.ls_iterations >= 1,
+             f"env.physics.iterations and env.physics.ls_iterations must be >= 1, got {self.iterations}, {self.ls_iterations}"),
+            (self.friction >= 0, f"env.physics.friction must be >= 0, got {self.friction}"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise InferactError(message)
 
 
 def _f(v) -> str:
@@ -93,14 +109,16 @@ def world_xml(
     extra_pairs: list[tuple[str, str]] | None = None,
     options: PhysicsOptions = PhysicsOptions(),
     floor_geoms: tuple[str, ...] | None = None,
+    offscreen_size: tuple[int, int] = (640, 480),
 ) -> str:
     """A complete MJCF: floor, lights, camera, the humanoid, optional extra bodies and contact pairs.
 
-    ``floor_geoms`` selects which humanoid geoms collide with the floor (all by default).
+    ``floor_geoms`` selects which humanoid geoms collide with the floor (all by default); ``offscreen_size`` is the
+    off-screen framebuffer (width, height) for rendering, no part of the physics.
     """
     floor_geoms = sk.GEOM_NAMES if floor_geoms is None else floor_geoms
     pairs = [("floor", g) for g in floor_geoms] + list(extra_pairs or [])
-    w, h = options.offscreen_size
+    w, h = offscreen_size
     return f"""<mujoco model="inferact_humanoid">
   <compiler angle="degree" autolimits="true"/>
   <option timestep="{options.timestep:.9g}" iterations="{options.iterations}" ls_iterations="{options.ls_iterations}" solver="{options.solver}">

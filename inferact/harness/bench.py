@@ -174,7 +174,8 @@ def run_bench(args) -> int:
     out = Path(args.out) if args.out else Path("results/bench") / f"{card_name()}.json"
     check_output_file(out, "--out", suffixes=(".json",), force=args.force)
     cfg = resolve_config(TrackConfig(motions=(args.motion,), preset=preset, env=EnvConfig(backend=backend)))
-    env_cfg = dataclasses.replace(cfg.env, solver_iterations=args.iterations, ls_iterations=args.ls_iterations)
+    physics = dataclasses.replace(cfg.env.physics, iterations=args.iterations, ls_iterations=args.ls_iterations)
+    env_cfg = dataclasses.replace(cfg.env, physics=physics)
     cfg = dataclasses.replace(cfg, env=env_cfg)
     st = setup(cfg)
     all_threads = available_threads()
@@ -208,7 +209,7 @@ def run_bench(args) -> int:
         "versions": package_versions(),
         "preset": preset,
         "scene": {"motion": st.names[0], "layout": [s.object for s in st.layouts[0].slots],
-                  "solver_iterations": env_cfg.solver_iterations, "ls_iterations": env_cfg.ls_iterations,
+                  "solver": physics.solver, "solver_iterations": physics.iterations, "ls_iterations": physics.ls_iterations,
                   "substeps": env_cfg.substeps, "contact_pairs": int(env.mj_model.npair)},
         "ppo": {"unroll_length": cfg.ppo.unroll_length, "num_minibatches": cfg.ppo.num_minibatches,
                 "update_epochs": cfg.ppo.update_epochs, "hidden_sizes": list(cfg.ppo.network.hidden_sizes)},

@@ -147,12 +147,16 @@ _CONFIGS: dict[tuple, dict] = {}
 
 def config_digest(config: dict) -> str:
     """sha256 of a run's config without :data:`DERIVED_CONFIG_KEYS`, motion paths as file stems and the layout file
-    (a SUMMON run folder's path) and the recorded run kind left out."""
+    (a SUMMON run folder's path) and the recorded run kind left out, the physics in the flat form of runs from before
+    ``env.physics`` (:func:`inferact.sim.config.flat_physics`), so moving them changed no record's digest."""
     import hashlib
 
     from inferact.runs.run_kind import without_kind
+    from inferact.sim.config import flat_physics
 
     d = json.loads(json.dumps(without_kind(config)))
+    if isinstance(d.get("env"), dict):
+        d["env"] = flat_physics(d["env"])
     for keys in DERIVED_CONFIG_KEYS:
         node = d
         for k in keys[:-1]:

@@ -28,16 +28,10 @@ class EnvConfig:
     """Object slots L in the scene (0..3); the observation ends with 4 L scene values."""
     boxes_per_slot: int | None = None
     """Box geoms per slot; None = the largest proxy in the env's object set (fewer boxes, fewer pairs)."""
-    timestep: float = 1.0 / 120.0
-    """Physics step in seconds (120 Hz)."""
+    physics: PhysicsOptions = field(default_factory=PhysicsOptions)
+    """MuJoCo's options (timestep, solver, iterations, line search, friction), written into the MJCF from here."""
     substeps: int = 4
     """Physics steps per control step (4 x 120 Hz = 30 Hz control)."""
-    solver_iterations: int = 4
-    """Newton solver iterations per physics step (fewer is faster; NaN resets cover rare blow-ups)."""
-    ls_iterations: int = 6
-    """Line-search iterations per solver iteration."""
-    friction: float = 1.0
-    """Sliding friction of every contact pair."""
     object_contact_geoms: tuple[str, ...] = DEFAULT_OBJECT_CONTACT_GEOMS
     """Humanoid geoms paired with every slot box (pairs = len x boxes_per_slot x num_slots)."""
     floor_contact_geoms: tuple[str, ...] = sk.GEOM_NAMES
@@ -97,8 +91,7 @@ class EnvConfig:
         checks = [
             (0 <= self.num_slots <= MAX_SLOTS, f"num_slots must be in 0..{MAX_SLOTS}, got {self.num_slots}"),
             (self.substeps >= 1, f"substeps must be >= 1, got {self.substeps}"),
-            (self.timestep > 0, f"timestep must be > 0, got {self.timestep}"),
-            (self.solver_iterations >= 1 and self.ls_iterations >= 1, "solver_iterations and ls_iterations must be >= 1"),
+            (isinstance(self.physics, PhysicsOptions), f"env.physics must be PhysicsOptions, got {type(self.physics).__name__}"),
             (self.episode_length >= 1, f"episode_length must be >= 1, got {self.episode_length}"),
             (self.termination_distance > 0 and self.fall_height > 0, "termination_distance and fall_height must be > 0"),
             (self.termination_scale_start >= 1.0,
@@ -124,11 +117,6 @@ class EnvConfig:
             if not ok:
                 raise InferactError(message)
 
-    def physics_options(self) -> PhysicsOptions:
-        """The MJCF's physics options (``<option>``, friction) of this config: the one place they are read from."""
-        return PhysicsOptions(timestep=self.timestep, iterations=self.solver_iterations,
-                              ls_iterations=self.ls_iterations, friction=self.friction)
-
     def resolved(self) -> "EnvConfig":
         """This config with ``backend='auto'`` made concrete (what a run records and compares)."""
         return self if self.backend != "auto" else dataclasses.replace(self, backend=default_backend())
@@ -147,7 +135,7 @@ class EnvConfig:
 
     @property
     def control_dt(self) -> float:
-        return self.timestep * self.substeps
+        return self.physics.timestep * self.substeps
 
     def override(self, **changes) -> "EnvConfig":
         """A copy with ``changes``; an unknown key is an error (no silently ignored typos)."""
@@ -158,9 +146,40 @@ class EnvConfig:
         return dataclasses.replace(self, **changes)
 
 
+LEGACY_PHYSICS_KEYS = {"timestep": "timestep", "solver_iterations": "iterations", "ls_iterations": "ls_iterations",
+                       "friction": "friction"}
+"""``config.json`` env keys of runs from before ``env.physics`` (flat in ``env``) -> their ``env.physics`` names."""
+
+
+def nest_physics(env: dict) -> dict:
+    """An env dict of ``config.json`` with the physics under ``physics`` (older runs kept them flat in ``env``)."""
+    env = dict(env)
+    physics = dict(env.pop("physics", None) or {})
+    for old, new in LEGACY_PHYSICS_KEYS.items():
+        if old in env:
+            physics.setdefault(new, env.pop(old))
+    env["physics"] = physics
+    return env
+
+
+def flat_physics(env: dict) -> dict:
+    """The inverse of :func:`nest_physics`: the physics flat in ``env`` under their old names, and the solver left
+    out while it is Newton (the one solver before it could be set). Configs are compared and digested in this form,
+    so a run from before ``env.physics`` keeps its identity and its published record's digest."""
+    env = nest_physics(env)
+    physics = dict(env.pop("physics"))
+    if physics.get("solver", "Newton") == "Newton":
+        physics.pop("solver", None)
+    env.update({old: physics.pop(new) for old, new in LEGACY_PHYSICS_KEYS.items() if new in physics})
+    env.update(physics)  # a future physics field stays visible rather than silently dropped
+    return env
+
+
 def env_config_from_dict(values: dict) -> EnvConfig:
-    """Inverse of ``dataclasses.asdict(EnvConfig)`` as stored in a run folder's ``config.json``."""
-    env = dict(values)
+    """Inverse of ``dataclasses.asdict(EnvConfig)`` as stored in a run folder's ``config.json`` (either form of
+    the physics, :func:`nest_physics`)."""
+    env = nest_physics(values)
+    env["physics"] = PhysicsOptions(**env["physics"])
     env["reward"] = RewardWeights(**env.get("reward", {}))
     for key in ("object_contact_geoms", "floor_contact_geoms"):
         env[key] = tuple(env[key])

@@ -105,7 +105,7 @@ class TrackingEnvBase:
         self.default_layout_q = jnp.asarray(arrays[0][1])
         self.world = build_world(
             config.num_slots, self.objects.boxes_per_slot, tuple(config.object_contact_geoms),
-            tuple(config.floor_contact_geoms), config.physics_options(),
+            tuple(config.floor_contact_geoms), config.physics,
         )
         self.mj_model = self.world.model
         self._durations = self.library.duration

@@ -101,7 +101,7 @@ def register(sub) -> None:
     t.add_argument("--minutes", type=float,
                    help="stop after this many minutes of training in this call (checkpoints; rerun to continue); "
                         "the first call's compile (about a minute on a CPU) comes on top")
-    t.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted key, e.g. ppo.num_envs=4096 env.solver_iterations=2")
+    t.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides by dotted key, e.g. ppo.num_envs=4096 env.physics.iterations=2")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
     e = s.add_parser("eval", help="evaluate a run's latest checkpoint (tracking score, success)",

@@ -23,7 +23,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from inferact.character import skeleton as sk  # noqa: E402
-from inferact.character.mjcf import PhysicsOptions, world_xml  # noqa: E402
+from inferact.character.mjcf import world_xml  # noqa: E402
 from inferact.errors import InferactError  # noqa: E402
 from inferact.scene.placement import box_world_poses, static_object_xml  # noqa: E402
 from inferact.scene.types import Layout, ObjectSpec  # noqa: E402
@@ -108,8 +108,7 @@ def scene_xml(layout: Layout | None, objects: Mapping[str, ObjectSpec], width: i
         for i, slot in enumerate(layout.slots):
             if slot.object is not None:
                 parts.append(static_object_xml(objects[slot.object], slot.placement, prefix=f"slot{i}", rgba=SLOT_RGBA[i % len(SLOT_RGBA)]))
-    options = PhysicsOptions(offscreen_size=(max(640, width), max(480, height)))
-    xml = world_xml(extra_worldbody="\n".join(parts), options=options)
+    xml = world_xml(extra_worldbody="\n".join(parts), offscreen_size=(max(640, width), max(480, height)))
     return xml.replace("<asset>", "<asset>\n" + SKYBOX_XML, 1)  # a sky instead of black behind the horizon
 
 
