@@ -62,7 +62,7 @@ def _check(path: Path) -> None:
     elif path.suffix in (".csv", ".md", ".tex") and text and not text.endswith(b"\n"):
         raise AssertionError("does not end with a newline")
     elif path.name.startswith("events.out.tfevents"):
-        from inferact.runs.tensorboard_log import read_events
+        from readers import read_events
 
         read_events(path)
 

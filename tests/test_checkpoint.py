@@ -2,6 +2,7 @@
 
 import json
 import shutil
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 from inferact.errors import InferactError
 from inferact.rl import checkpoint as ckpt
-from inferact.rl.config import smoke_config
+from inferact.rl.config import PPOConfig, smoke_config
 from inferact.rl.networks import make_ppo_networks
 from inferact.rl.ppo import init_train_state, train
 from toy_env import PointMassEnv
@@ -24,6 +25,15 @@ def _config(**changes):
     return base.replace(**changes)
 
 
+def read_checkpoint_config(path: str | Path) -> PPOConfig:
+    """The PPO config stored next to a checkpoint."""
+    path = Path(path)
+    try:
+        return PPOConfig.from_dict(json.loads((path / "config.json").read_text()))
+    except (OSError, ValueError) as exc:
+        raise InferactError(f"cannot read {path / 'config.json'} ({exc}); point at a checkpoint folder written by inferact") from None
+
+
 def _leaves(ts):
     return [np.asarray(x) for x in jax.tree_util.tree_leaves(jax.device_get(ts))]
 
@@ -34,7 +44,7 @@ def test_resume_gives_the_same_next_updates_bit_for_bit(tmp_path):
     saved = ckpt.list_checkpoints(tmp_path / "full")
     assert [p.name for p in saved] == ["ckpt_0000000002", "ckpt_0000000004"]
     assert json.loads((saved[0] / "config.json").read_text())["num_envs"] == 16
-    assert ckpt.read_checkpoint_config(saved[0]) == cfg
+    assert read_checkpoint_config(saved[0]) == cfg
 
     # Resume from the middle checkpoint only and finish the run.
     (tmp_path / "resumed").mkdir()

@@ -18,7 +18,7 @@ from inferact.motion.motion import GroundTruthObject
 from inferact.scene.types import Box, ObjectSpec
 from inferact.viz import cli as viz_cli
 from inferact.viz.preview import PreviewConfig, layout_from_ground_truth, run_demo, video_frame_indices
-from inferact.viz.video import probe_video
+from readers import probe_video
 
 RERUN = Path(sys.executable).with_name("rerun")
 if not RERUN.exists():  # an interpreter outside the venv: use the rerun on PATH

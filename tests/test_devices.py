@@ -7,7 +7,12 @@ import pytest
 
 from inferact.errors import InferactError
 from inferact.harness import devices
-from inferact.harness.devices import RunSpec, assign_runs, failed_runs, launch_runs, visible_gpus
+from inferact.harness.devices import RunOutcome, RunSpec, assign_runs, launch_runs, visible_gpus
+
+
+def failed_runs(outcomes: list[RunOutcome]) -> list[RunOutcome]:
+    """The outcomes with a non-zero exit status."""
+    return [o for o in outcomes if not o.ok]
 
 
 def test_visible_gpus_reads_cuda_visible_devices(monkeypatch):

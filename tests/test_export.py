@@ -11,16 +11,23 @@ from inferact.character import skeleton as sk
 from inferact.character.kinematics import forward_kinematics
 from inferact.cli import main
 from inferact.viz.trajectory import Trajectory
-from inferact.export.axes import ZUP_TO_YUP
-from inferact.export.bvh import read_bvh, write_bvh
-from inferact.export.scene_glb import placement_from_matrix, write_glb
+from inferact.export.axes import ZUP_TO_YUP, homogeneous
+from inferact.export.bvh import write_bvh
+from inferact.export.scene_glb import write_glb
 from inferact.motion.motion import Motion
 from inferact.motion.procedural import synthesize
 from inferact.scene.catalogue import builtin_objects
 from inferact.scene.layout_io import layout_to_dict
 from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
+from readers import read_bvh
 
 OBJECTS = {o.name: o for o in builtin_objects()}
+
+
+def placement_from_matrix(m: np.ndarray) -> Placement:
+    """Inverse of ``ZUP_TO_YUP @ scene_glb.placement_matrix`` for a node transform read back from a GLB."""
+    z = homogeneous(ZUP_TO_YUP).T @ np.asarray(m, float)
+    return Placement(float(z[0, 3]), float(z[1, 3]), math.atan2(z[1, 0], z[0, 0]))
 
 
 def _bvh_body_positions(path):

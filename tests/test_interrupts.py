@@ -86,7 +86,7 @@ PREVIEW = ("preview", "--motion", "proc:sit:0.45", "--end", "3", "--width", "64"
 
 
 def test_preview_interrupted_never_leaves_a_partial_video(tmp_path):
-    from inferact.viz.video import probe_video
+    from readers import probe_video
 
     reference = subprocess.run(_inferact(*PREVIEW, "--out", str(tmp_path / "ref")), env=ENV, capture_output=True, text=True, timeout=600)
     assert reference.returncode == 0, reference.stderr

@@ -6,8 +6,8 @@ import json
 import pytest
 
 from inferact.cli import main
-from inferact.runs.tensorboard_log import read_events
 from inferact.scene.layout_io import load_layout
+from readers import read_events
 from run_outputs import LAYOUT_SMOKE_ARGS, TIMING_KEYS, OutputWatcher, csv_rows, no_temporaries, records, timeless
 
 OUTPUTS = ("generator.json", "layout.json", "pseudo_labels.csv", "metrics.jsonl", "learning_curve.csv", "summary.json",

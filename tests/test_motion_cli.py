@@ -11,9 +11,9 @@ import pytest
 from inferact import cli
 from inferact.character import skeleton as sk
 from inferact.errors import InferactError
-from inferact.motion import ase
 from inferact.motion.load import load_motion
 
+from ase_files import write_skeleton_motion
 from test_motion_load import smooth_qpos
 
 
@@ -34,7 +34,7 @@ def run(monkeypatch, capsys):
 def clip(tmp_path):
     """A 3 s synthetic SkeletonMotion at 60 fps."""
     path = tmp_path / "clip.npy"
-    ase.write_skeleton_motion(path, smooth_qpos(181, 60.0), fps=60)
+    write_skeleton_motion(path, smooth_qpos(181, 60.0), fps=60)
     return path
 
 
@@ -109,7 +109,7 @@ def _bad_files(tmp_path, clip):
     np.save(zero, data, allow_pickle=True)
     bad["file fps 0"] = zero
     short = tmp_path / "short.npy"
-    ase.write_skeleton_motion(short, smooth_qpos(40, 60.0), fps=60)
+    write_skeleton_motion(short, smooth_qpos(40, 60.0), fps=60)
     bad["shorter than 1 s"] = short
     npz = tmp_path / "bad.npz"
     np.savez(npz, fps=30.0, qpos=np.zeros((5, 35)))

@@ -16,6 +16,8 @@ from inferact.motion.derive import motion_from_qpos
 from inferact.motion.load import load_motion, load_motion_report, load_npz, lowest_foot_point
 from inferact.motion.motion import GroundTruthObject, save_npz
 from inferact.motion.resample import sample_times, slerp_frames
+from ase_files import write_skeleton_motion
+from motion_checks import euler_xyz_to_matrix, hinge_angle_twist
 
 FOOT_BOX = {g.name: g for b in sk.BODIES for g in b.geoms if g.name in ("right_foot", "left_foot")}
 
@@ -67,13 +69,13 @@ def numpy_lowest_foot(P: np.ndarray, G: np.ndarray) -> float:
 def test_euler_xyz_both_branches_are_exact():
     rng = np.random.default_rng(1)
     angles = rng.uniform(-np.pi, np.pi, (500, 3))
-    R = rot.euler_xyz_to_matrix(angles)
+    R = euler_xyz_to_matrix(angles)
     first, second = rot.matrix_to_euler_xyz(R)
-    assert np.abs(rot.euler_xyz_to_matrix(first) - R).max() < 1e-12
-    assert np.abs(rot.euler_xyz_to_matrix(second) - R).max() < 1e-12
+    assert np.abs(euler_xyz_to_matrix(first) - R).max() < 1e-12
+    assert np.abs(euler_xyz_to_matrix(second) - R).max() < 1e-12
     assert np.all(np.abs(first[:, 1]) <= np.pi / 2 + 1e-12)
     # the matrix is Rx(a) Ry(b) Rz(c): check one hand-computed case
-    R1 = rot.euler_xyz_to_matrix(np.array([np.pi / 2, 0.0, 0.0]))
+    R1 = euler_xyz_to_matrix(np.array([np.pi / 2, 0.0, 0.0]))
     assert np.allclose(R1 @ [0, 1, 0], [0, 0, 1])
 
 
@@ -93,7 +95,7 @@ def test_quaternion_matrix_roundtrip_and_slerp():
 def test_hinge_projection_recovers_pure_hinge():
     a = np.linspace(-2.5, 2.5, 11)
     assert np.allclose(rot.hinge_angle_projection(rot.rot_y(a), 1), a)
-    assert np.allclose(rot.hinge_angle_twist(rot.matrix_to_quat(rot.rot_y(a)), 1), a)
+    assert np.allclose(hinge_angle_twist(rot.matrix_to_quat(rot.rot_y(a)), 1), a)
 
 
 # ------------------------------------------------------------ ASE conversion
@@ -164,7 +166,7 @@ def test_a_hip_past_its_range_near_gimbal_lock_is_fitted_by_an_equivalent_in_ran
 def test_synthetic_ase_file_loads_exactly_with_ground_offset(tmp_path):
     qpos = smooth_qpos(91, 60.0)  # 1.5 s at 60 fps
     path = tmp_path / "synthetic.npy"
-    ase.write_skeleton_motion(path, qpos, fps=60)
+    write_skeleton_motion(path, qpos, fps=60)
     motion, report = load_motion_report(path, fps=30.0)
     assert motion.num_frames == 46 and motion.fps == 30.0
     ref = qpos[::2].copy()

@@ -9,6 +9,7 @@ from inferact.errors import InferactError
 from inferact.motion import ik
 from inferact.motion import procedural_checks as pc
 from inferact.motion.procedural import synthesize
+import motion_checks as mc
 
 TOL = 0.02  # metres: sliding, resting and penetration tolerance of the brief
 
@@ -30,17 +31,17 @@ def _common_checks(m, kind, height):
     j = q[:, 7:]
     assert np.all(j >= sk.DOF_LOW - 1e-9) and np.all(j <= sk.DOF_HIGH + 1e-9)
     # not sunk into the support, not below the floor
-    assert pc.support_penetration(q, obj).max() <= TOL
-    assert pc.floor_penetration(q).max() <= TOL
+    assert mc.support_penetration(q, obj).max() <= TOL
+    assert mc.floor_penetration(q).max() <= TOL
     # smooth: bounded linear and angular accelerations of every coordinate
     acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
     assert acc[:, :3].max() < 5.0, acc[:, :3].max()
     assert acc[:, 3:].max() < 35.0, acc[:, 3:].max()  # rad/s^2; a velocity kink would grow with fps
     # feet planted without sliding while in stance (on the floor or on the support top)
     soles = pc.foot_soles(q)
-    stance = pc.foot_stance(soles, m.fps, (0.0, height))
+    stance = mc.foot_stance(soles, m.fps, (0.0, height))
     assert stance.mean() > 0.3
-    assert pc.foot_sliding(soles, stance) < TOL
+    assert mc.foot_sliding(soles, stance) < TOL
     return soles, stance
 
 
@@ -53,7 +54,7 @@ def test_sit_is_physically_plausible(height, seed):
     obj, contact = m.layout[0], m.contact_gt
     assert obj.category == ("chair" if 0.3 <= height <= 0.55 else "stool")
     # the pelvis sphere rests on the seat top during contact, inside the footprint, and is above it otherwise
-    low = pc.geom_lowest_z(m.qpos, "pelvis")
+    low = mc.geom_lowest_z(m.qpos, "pelvis")
     assert np.abs(low[contact] - height).max() <= TOL
     assert low[~contact].min() >= height - 1e-6
     pts, _, owner = pc.geom_samples(m.qpos)
@@ -68,7 +69,7 @@ def test_sit_is_physically_plausible(height, seed):
     # balanced: CoM over both planted feet whenever the seat does not carry the body
     free = ~contact
     assert np.all(stance[free].all(axis=1))
-    assert pc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
+    assert mc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
 
 
 @pytest.mark.parametrize("height,seed", [(0.25, 0), (0.45, 1), (0.55, 2), (0.45, 7)])
@@ -87,7 +88,7 @@ def test_sit_pelvis_ends_well_behind_the_seat_front_edge(height, seed):
     assert 0.0 < behind_front[idx[0]] < behind_front[seated].min()
     # the thighs rest on the seat (their capsule within TOL of the seat box) without sinking into it
     for g in ("right_thigh", "left_thigh"):
-        assert pc.support_penetration(m.qpos, obj, (g,)).max() <= TOL, g
+        assert mc.support_penetration(m.qpos, obj, (g,)).max() <= TOL, g
         sel = owner == sk.GEOM_NAMES.index(g)
         gap = (pc.box_signed_distance(pts[seated][:, sel], obj) - radii[sel]).min(axis=1)
         assert gap.max() <= TOL, (g, gap.max())
@@ -138,7 +139,7 @@ def test_lie_is_physically_plausible(height, seed):
     assert obj.category == "bed"
     np.testing.assert_allclose(obj.size, (2.0, 0.9, height))
     # the pelvis sphere rests on the bed top whenever it is in contact, and is above it otherwise
-    low = pc.geom_lowest_z(m.qpos, "pelvis")
+    low = mc.geom_lowest_z(m.qpos, "pelvis")
     assert np.abs(low[contact] - height).max() <= TOL
     assert low[~contact].min() >= height - 1e-6
     # lying still in the middle (about 3 s): pelvis, waist, chest and head all rest on the top,
@@ -147,7 +148,7 @@ def test_lie_is_physically_plausible(height, seed):
     lying = np.abs(t - t[-1] / 2) <= 1.2
     assert contact[lying].all()
     for geom in ("pelvis", "upper_waist", "torso", "head"):
-        assert np.abs(pc.geom_lowest_z(m.qpos[lying], geom) - height).max() <= TOL, geom
+        assert np.abs(mc.geom_lowest_z(m.qpos[lying], geom) - height).max() <= TOL, geom
     assert np.abs(m.qvel[lying]).max() < 1e-6
     pts, _, owner = pc.geom_samples(m.qpos[lying])
     trunk = np.stack([pts[:, owner == sk.GEOM_NAMES.index(g)][:, 0] for g in ("pelvis", "torso", "head")], 1)
@@ -165,7 +166,7 @@ def test_lie_is_physically_plausible(height, seed):
     # standing and lowering: balanced over both planted feet
     free = ~contact
     assert np.all(stance[free].all(axis=1))
-    assert pc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
+    assert mc.com_support_margin(m.qpos, soles, stance)[free].min() > 0.0
 
 
 def test_lying_trunk_spheres_touch_one_plane():
@@ -177,7 +178,7 @@ def test_lying_trunk_spheres_touch_one_plane():
     track = ik.PoseTrack(np.array([[0.0, 0.0, 0.5]]), np.array([pelvis]), np.array([torso]), np.array([neck]),
                          np.array([[[0.6, 0.5], [0.6, 0.5]]]), np.zeros((1, 2)), np.zeros((1, 8)))
     q = ik.assemble_qpos(track, 0.3, np.zeros(2))
-    lows = {g: pc.geom_lowest_z(q, g)[0] for g in ("pelvis", "upper_waist", "torso", "head")}
+    lows = {g: mc.geom_lowest_z(q, g)[0] for g in ("pelvis", "upper_waist", "torso", "head")}
     for g in ("torso", "head"):
         assert lows[g] == pytest.approx(lows["pelvis"], abs=1e-9)
     assert lows["upper_waist"] == pytest.approx(lows["pelvis"] + WAIST_GAP, abs=1e-9)
@@ -242,19 +243,19 @@ def test_vault_is_physically_plausible(height, seed):
     np.testing.assert_array_equal(m.contact, contact)
     j = q[:, 7:]
     assert np.all(j >= sk.DOF_LOW - 1e-9) and np.all(j <= sk.DOF_HIGH + 1e-9)
-    assert pc.support_penetration(q, obj).max() <= TOL
-    assert pc.floor_penetration(q).max() <= TOL
+    assert mc.support_penetration(q, obj).max() <= TOL
+    assert mc.floor_penetration(q).max() <= TOL
     acc = np.abs(np.diff(m.qvel, axis=0)) * m.fps
     assert acc[:, :3].max() < 5.0, acc[:, :3].max()
     assert acc[:, 3:].max() < 35.0, acc[:, 3:].max()
     # stance, flat and toe-rolled (pivoting on the sole's front edge): no sliding
     soles = pc.foot_soles(q)
-    flat = pc.foot_stance(soles, m.fps, (0.0, height))
+    flat = mc.foot_stance(soles, m.fps, (0.0, height))
     assert flat.mean() > 0.5
-    assert pc.foot_sliding(soles, flat) < TOL
-    rolling = pc.rolling_stance(soles, m.fps, (0.0, height))
-    front = pc.front_edge(soles)
-    assert pc.foot_sliding(np.repeat(front[:, :, None], 4, axis=2), rolling) < TOL
+    assert mc.foot_sliding(soles, flat) < TOL
+    rolling = mc.rolling_stance(soles, m.fps, (0.0, height))
+    front = mc.front_edge(soles)
+    assert mc.foot_sliding(np.repeat(front[:, :, None], 4, axis=2), rolling) < TOL
     assert rolling.any(axis=1).all()  # always at least one foot down
     # in contact frames a foot stands on the box top (lowest sole corner within TOL), inside its footprint
     lowest = soles[..., 2].min(axis=-1)
@@ -266,7 +267,7 @@ def test_vault_is_physically_plausible(height, seed):
     # off the box no foot is near the top height (it starts and ends on the floor)
     assert np.all(lowest[:5] < TOL) and np.all(lowest[-5:] < TOL)
     # balanced: the CoM stays over (or within 3 cm of) the support polygon
-    assert pc.rolling_support_margin(q, soles, rolling, (0.0, height)).min() > -0.03
+    assert mc.rolling_support_margin(q, soles, rolling, (0.0, height)).min() > -0.03
 
 
 def test_vault_crosses_the_box():

@@ -12,7 +12,7 @@ from inferact.scene.catalogue import builtin_objects
 from inferact.scene.types import Layout, Placement, Slot
 from inferact.viz.plots import plot_contact_values, plot_object_probabilities
 from inferact.viz.run_media import read_pseudo_labels, write_comparison_video, write_run_recording, write_run_video
-from inferact.viz.video import probe_video
+from readers import probe_video
 from inferact.harness.suites import TABLE1_METHODS
 from tests.test_recording import rrd_rows, rrd_verify
 

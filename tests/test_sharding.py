@@ -27,6 +27,11 @@ def _toy_config(env, **changes):
     return base.replace(**changes)
 
 
+def envs_per_device(array) -> list[int]:
+    """Leading-axis length of each addressable shard of ``array``."""
+    return [int(s.data.shape[0]) for s in array.addressable_shards]
+
+
 def _worker(out_dir: str) -> None:
     """Runs under 2 forced CPU devices; writes report.json into out_dir."""
     import jax
@@ -56,8 +61,8 @@ def _worker(out_dir: str) -> None:
         "init_obs_shards": init_obs_shards,
         "obs_shards": [list(s.data.shape) for s in after.env_state.obs.addressable_shards],
         "obs_devices": sorted(str(s.device) for s in after.env_state.obs.addressable_shards),
-        "env_data_shards": [sharding.envs_per_device(x) for x in jax.tree_util.tree_leaves(after.env_state.data)],
-        "episode_shards": sharding.envs_per_device(after.episode.episode_return),
+        "env_data_shards": [envs_per_device(x) for x in jax.tree_util.tree_leaves(after.env_state.data)],
+        "episode_shards": envs_per_device(after.episode.episode_return),
         "param_replicated": all(x.sharding.is_fully_replicated for x in jax.tree_util.tree_leaves(after.policy_params)),
         "opt_replicated": all(x.sharding.is_fully_replicated for x in jax.tree_util.tree_leaves(after.opt_state)),
         "rng_replicated": bool(after.rng.sharding.is_fully_replicated),
@@ -66,7 +71,7 @@ def _worker(out_dir: str) -> None:
     # A state from a hook / checkpoint that lives on one device is re-placed, not rejected.
     single = jax.device_put(jax.device_get(after), jax.devices()[0])
     again, _, _ = iteration(single)
-    report["placement"]["replaced_obs_shards"] = sharding.envs_per_device(again.env_state.obs)
+    report["placement"]["replaced_obs_shards"] = envs_per_device(again.env_state.obs)
 
     # Save on 2 devices, resume on 1: checkpoints are gathered host arrays.
     ck = Path(out_dir) / "ckpt"
@@ -78,7 +83,7 @@ def _worker(out_dir: str) -> None:
     report["checkpoint"] = {
         "same_values": all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(
             jax.tree_util.tree_leaves(jax.device_get(saved)), jax.tree_util.tree_leaves(jax.device_get(loaded)))),
-        "resharded_obs": sharding.envs_per_device(
+        "resharded_obs": envs_per_device(
             sharding.place_train_state(loaded, sharding.mesh_for_config(short)).env_state.obs),
     }
     resumed = train(env, short.replace(devices=1, num_timesteps=32 * 16 * 14), checkpoint_dir=ck, resume=True)

@@ -40,7 +40,7 @@ def test_train_writes_every_output(run_dir):
 
 
 def test_train_writes_a_tensorboard_event_file_with_the_curve_scalars(run_dir):
-    from inferact.runs.tensorboard_log import read_events
+    from readers import read_events
 
     events = read_events(run_dir / "tensorboard" / "events.out.tfevents.inferact")
     last = (run_dir / "learning_curve.csv").read_text().splitlines()[-1].split(",")
@@ -210,8 +210,8 @@ def test_export_writes_the_controllers_rollout(run_dir, tmp_path):
 
     from inferact.character.kinematics import forward_kinematics
     from inferact.export.axes import ZUP_TO_YUP
-    from inferact.export.bvh import read_bvh
     from inferact.motion.procedural import synthesize
+    from readers import read_bvh
 
     out = tmp_path / "export"
     assert main(["export", str(run_dir), "--out", str(out)]) == 0

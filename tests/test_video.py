@@ -8,7 +8,8 @@ import pytest
 from inferact.errors import InferactError
 from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
 from inferact.viz.render import CameraConfig, draw_label, render_motion_frames
-from inferact.viz.video import probe_video, write_h264
+from inferact.viz.video import write_h264
+from readers import probe_video
 
 
 def _gradient_frames(n, w, h):

@@ -1,4 +1,4 @@
-"""The humanoid's motion as BVH (y-up, metres) and a BVH reader that does its forward kinematics.
+"""The humanoid's motion as BVH (y-up, metres).
 
 Hierarchy: the 15 bodies of :mod:`inferact.character.skeleton`, each body a BVH joint at its
 offset from the parent (the pelvis the root, with position channels); leaves get an End Site
@@ -12,7 +12,6 @@ multiply in the order listed (the usual BVH reading).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +23,6 @@ from inferact.export.axes import ZUP_TO_YUP
 
 JOINT_CHANNELS = ("Xrotation", "Zrotation", "Yrotation")
 ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
-_AXIS = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
 
 
 def _hinge_angles(qpos: np.ndarray) -> np.ndarray:
@@ -111,71 +109,3 @@ def write_bvh(path: str | Path, qpos: np.ndarray, fps: float) -> Path:
     tmp.write_text(bvh_text(qpos, fps))
     tmp.replace(path)
     return path
-
-
-@dataclass
-class BVHMotion:
-    """A BVH file read back: joint names, parents, and world joint positions per frame (file axes)."""
-
-    names: list[str]
-    parents: list[int]
-    frame_time: float
-    positions: np.ndarray
-    """(T, J, 3) world positions of the joints (End Sites left out)."""
-
-
-def read_bvh(path: str | Path) -> BVHMotion:
-    """Parse any BVH (channels in any order) and run its forward kinematics."""
-    tokens = Path(path).read_text().split()
-    names, parents, offsets, channels = [], [], [], []
-    stack, i = [], 0
-    pending_end = False
-    while tokens[i] != "MOTION":
-        tok = tokens[i]
-        if tok in ("ROOT", "JOINT"):
-            names.append(tokens[i + 1])
-            parents.append(stack[-1] if stack else -1)
-            offsets.append(np.zeros(3))
-            channels.append([])
-            i += 2
-        elif tok == "End":
-            pending_end, i = True, i + 2
-        elif tok == "{":
-            stack.append(None if pending_end else len(names) - 1)
-            pending_end, i = False, i + 1
-        elif tok == "}":
-            stack.pop()
-            i += 1
-        elif tok == "OFFSET":
-            if stack[-1] is not None:
-                offsets[stack[-1]] = np.array([float(x) for x in tokens[i + 1:i + 4]])
-            i += 4
-        elif tok == "CHANNELS":
-            n = int(tokens[i + 1])
-            channels[stack[-1]] = tokens[i + 2:i + 2 + n]
-            i += 2 + n
-        else:
-            i += 1
-    frames = int(tokens[i + 2])
-    frame_time = float(tokens[i + 5])
-    data = np.array([float(x) for x in tokens[i + 6:]]).reshape(frames, -1)
-    positions = np.zeros((frames, len(names), 3))
-    world_rot = np.zeros((frames, len(names), 3, 3))
-    col = 0
-    for j in range(len(names)):
-        trans = np.tile(offsets[j], (frames, 1))
-        rot = np.tile(np.eye(3), (frames, 1, 1))
-        for ch in channels[j]:
-            v = data[:, col]
-            col += 1
-            if ch.endswith("position"):
-                trans[:, "XYZ".index(ch[0])] += v
-            else:
-                rot = rot @ Rotation.from_rotvec(np.radians(v)[:, None] * _AXIS[ch[0]]).as_matrix()
-        p = parents[j]
-        if p < 0:
-            positions[:, j], world_rot[:, j] = trans, rot
-        else:
-            positions[:, j] = positions[:, p] + np.einsum("tij,tj->ti", world_rot[:, p], trans)
-            world_rot[:, j] = world_rot[:, p] @ rot
-    return BVHMotion(names, parents, frame_time, positions)

@@ -29,12 +29,6 @@ def placement_matrix(p: Placement) -> np.ndarray:
     return m
 
 
-def placement_from_matrix(m: np.ndarray) -> Placement:
-    """Inverse of ``ZUP_TO_YUP @ placement_matrix`` for a node transform read back from a GLB."""
-    z = homogeneous(ZUP_TO_YUP).T @ np.asarray(m, float)
-    return Placement(float(z[0, 3]), float(z[1, 3]), math.atan2(z[1, 0], z[0, 0]))
-
-
 def object_mesh(spec: ObjectSpec):
     """The mesh an object is drawn with, in its own frame."""
     import trimesh

@@ -178,9 +178,3 @@ def launch_runs(runs: Sequence[RunSpec], gpus: Sequence[int] | None = None,
                 log.close()
         raise
     return outcomes  # type: ignore[return-value]
-
-
-def failed_runs(outcomes: Sequence[RunOutcome]) -> list[RunOutcome]:
-    """The outcomes with a non-zero exit status."""
-    return [o for o in outcomes if not o.ok]
-

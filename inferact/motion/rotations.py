@@ -79,11 +79,6 @@ def rot_z(a: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
-def euler_xyz_to_matrix(angles: np.ndarray) -> np.ndarray:
-    """R = Rx(a) Ry(b) Rz(c) for angles (..., 3) = (a, b, c): three hinges applied x, then y, then z (intrinsic XYZ)."""
-    return rot_x(angles[..., 0]) @ rot_y(angles[..., 1]) @ rot_z(angles[..., 2])
-
-
 def matrix_to_euler_xyz(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Both exact intrinsic-XYZ decompositions of R (..., 3, 3): two arrays (..., 3) with angles in (-pi, pi].
 
@@ -113,11 +108,6 @@ def hinge_angle_projection(R: np.ndarray, axis: int) -> np.ndarray:
     i, j = [(1, 2), (2, 0), (0, 1)][axis]
     # trace(R_axis(theta)^T R) = const + cos(theta) (R_ii + R_jj) + sin(theta) (R_ji - R_ij)
     return np.arctan2(R[..., j, i] - R[..., i, j], R[..., i, i] + R[..., j, j])
-
-
-def hinge_angle_twist(q: np.ndarray, axis: int) -> np.ndarray:
-    """Twist angle of xyzw quaternions q (..., 4) about x/y/z (swing-twist decomposition), in (-pi, pi]."""
-    return wrap_angle(2.0 * np.arctan2(q[..., axis], q[..., 3]))
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:

@@ -220,15 +220,6 @@ def verify_latest(run_dir: str | Path, directories: tuple[str, ...] = ("checkpoi
             verify_checkpoint(latest)
 
 
-def read_checkpoint_config(path: str | Path) -> PPOConfig:
-    """The PPO config stored next to a checkpoint."""
-    path = Path(path)
-    try:
-        return PPOConfig.from_dict(json.loads((path / "config.json").read_text()))
-    except (OSError, ValueError) as exc:
-        raise InferactError(f"cannot read {path / 'config.json'} ({exc}); point at a checkpoint folder written by inferact") from None
-
-
 def _convert_legacy_normalizer(entries: dict, stored: Any, wanted: set[str]) -> dict[str, np.ndarray]:
     """brax running-statistics leaves for each old ``<prefix>.count/.mean/.m2`` normaliser.
 

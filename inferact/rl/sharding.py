@@ -151,8 +151,3 @@ def shuffle_into_minibatches(data: Any, key: jax.Array, num_minibatches: int, me
         return jax.lax.with_sharding_constraint(x, split_mb)
 
     return jax.tree_util.tree_map(shuffle, data)
-
-
-def envs_per_device(array: jax.Array) -> list[int]:
-    """Leading-axis length of each addressable shard of ``array`` (for logs and tests)."""
-    return [int(s.data.shape[0]) for s in array.addressable_shards]

@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import struct
 from pathlib import Path
 
 EVENTS_DIR = "tensorboard"
@@ -95,27 +94,3 @@ def write_events(run_dir: Path, records: list[dict], steps_per_iteration: int | 
         raise
     shutil.rmtree(old, ignore_errors=True)
     return final / EVENTS_FILE
-
-
-def read_events(path: Path) -> dict[str, list[tuple[int, float]]]:
-    """Scalars of an event file, by tag: [(step, value), ...] in file order.
-
-    Reads the TFRecord framing (length, crc, payload, crc) and tensorboardX's Event
-    protobuf, so it needs neither TensorFlow nor the tensorboard package.
-    """
-    from tensorboardX.proto.event_pb2 import Event
-
-    data = Path(path).read_bytes()
-    out: dict[str, list[tuple[int, float]]] = {}
-    pos = 0
-    while pos + 12 <= len(data):
-        (length,) = struct.unpack("<Q", data[pos:pos + 8])
-        payload = data[pos + 12:pos + 12 + length]
-        pos += 12 + length + 4
-        event = Event.FromString(payload)
-        for v in event.summary.value:
-            if v.HasField("simple_value"):
-                out.setdefault(v.tag, []).append((int(event.step), float(v.simple_value)))
-            elif v.HasField("tensor") and v.tensor.float_val:
-                out.setdefault(v.tag, []).append((int(event.step), float(v.tensor.float_val[0])))
-    return out

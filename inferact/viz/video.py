@@ -1,4 +1,4 @@
-"""H.264 mp4 writing and probing through imageio-ffmpeg's bundled ffmpeg.
+"""H.264 mp4 writing through imageio-ffmpeg's bundled ffmpeg.
 
 OpenCV's headless wheel has no H.264 encoder, and Rerun's ``AssetVideo`` and
 browsers need H.264 in yuv420p, so every video the project writes goes
@@ -7,7 +7,6 @@ through here.
 
 from __future__ import annotations
 
-import re
 import subprocess
 from fractions import Fraction
 from pathlib import Path
@@ -87,32 +86,3 @@ def write_h264(path: str | Path, frames: Iterable[np.ndarray], fps: float, quali
     if count == 0:
         raise InferactError(f"no frames to write to {path}; the motion is empty")
     return count
-
-
-def probe_video(path: str | Path) -> dict:
-    """Decode a video completely and report ``codec``, ``width``, ``height``, ``frames`` (decoded count) and ``fps``.
-
-    Decoding every frame (rather than trusting the container header) is what
-    proves the file is playable.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise InferactError(f"video {path} does not exist")
-    header = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
-                            capture_output=True, text=True).stderr
-    match = re.search(r"Video: (\w+)", header)
-    if match is None:
-        raise InferactError(f"{path} has no video stream; re-render it")
-    reader = imageio_ffmpeg.read_frames(str(path))
-    meta = next(reader)
-    width, height = meta["size"]
-    frames = sum(1 for _ in reader)
-    pix = re.search(r"Video: \w+[^,]*, (\w+)", header)
-    return {
-        "codec": match.group(1),
-        "pix_fmt": pix.group(1) if pix else "",
-        "width": int(width),
-        "height": int(height),
-        "frames": frames,
-        "fps": float(meta["fps"]),
-    }
