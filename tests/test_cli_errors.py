@@ -79,6 +79,8 @@ CASES = [
     # bench: arguments and the output checked before anything compiles
     (["bench", "--envs", "abc"], "--envs"),
     (["bench", "--steps", "0"], "--steps"),
+    (["bench", "--layout-iterations", "-1"], "--layout-iterations"),
+    (["bench", "--layout-iterations", "3"], "--layout-iterations must be 0 (skip) or >= 8"),
     (["bench", "--out", "results"], "--out"),
     # motion
     (["motion", "info", "missing.npz"], "does not exist"),

@@ -162,6 +162,7 @@ def run_bench(args) -> int:
     from inferact.sim.config import EnvConfig
     from inferact.runs.run_dir import available_threads
 
+    from inferact.errors import InferactError
     from inferact.runs.atomic import atomic_write_json
     from inferact.runs.cli_checks import check_int, check_output_file, parse_int_list
 
@@ -171,6 +172,11 @@ def run_bench(args) -> int:
         check_int(getattr(args, name), "--" + name.replace("_", "-"))
     backend = EnvConfig(backend=args.backend).resolved().backend
     preset = args.preset or ("paper" if backend == "mjx" and on_gpu else "cpu" if backend == "native" else "smoke")
+    layout_iterations = args.layout_iterations if args.layout_iterations is not None else (34 if backend == "native" else 0)
+    check_int(layout_iterations, "--layout-iterations", minimum=0)  # refused before anything compiles
+    if 0 < layout_iterations < 8:
+        raise InferactError(f"--layout-iterations must be 0 (skip) or >= 8 (the rates need a few logged iterations after "
+                            f"the compile), got {layout_iterations}")
     out = Path(args.out) if args.out else Path("results/bench") / f"{card_name()}.json"
     check_output_file(out, "--out", suffixes=(".json",), force=args.force)
     cfg = resolve_config(TrackConfig(motions=(args.motion,), preset=preset, env=EnvConfig(backend=backend)))
@@ -221,6 +227,14 @@ def run_bench(args) -> int:
         "compile_s": best["compile_s"],
         "rows": rows,
     }
+    if layout_iterations:
+        from inferact.harness.bench_layout import bench_layout_vs_tracker
+
+        print(f"layout run vs tracker: {layout_iterations} PPO iterations each ({preset} preset, {args.motion}) ...", flush=True)
+        side = bench_layout_vs_tracker(args.motion, preset, backend, layout_iterations)
+        record["layout_vs_tracker"] = side
+        print(f"layout run {side['layout']['samples_per_s'] / 1e3:.2f}k samples/s, tracker {side['tracker']['samples_per_s'] / 1e3:.2f}k: "
+              f"{100 * side['layout_shortfall']:.0f} % slower; layout hook seconds {side['layout']['hook_seconds']}", flush=True)
     atomic_write_json(out, record)
     print(f"best: {record['physics_steps_per_s'] / 1e3:.0f}k physics steps/s, {best['control_steps_per_s'] / 1e3:.1f}k control "
           f"steps/s at {best['num_envs']} envs; PPO {record['ppo_samples_per_s'] / 1e3:.1f}k samples/s -> {out}")
@@ -242,6 +256,10 @@ def register(sub) -> None:
     p.add_argument("--iterations", type=int, default=4, help="Newton solver iterations (env default 4)")
     p.add_argument("--ls-iterations", type=int, default=6, help="line-search iterations (env default 6)")
     p.add_argument("--no-ppo", action="store_true", help="physics and env steps only")
+    p.add_argument("--layout-iterations", type=int, default=None, metavar="N",
+                   help="also train a tracker and a full layout run N PPO iterations each on --motion, side by side, and "
+                        "record both rates and where the layout run's extra time goes (default 34 on the native backend, "
+                        "0 = skip, the default on MJX)")
     p.add_argument("--out", help="output JSON (default results/bench/<card>.json, cpu-<N>core.json on a CPU)")
     from inferact.runs.cli_checks import add_force_option
 

@@ -166,12 +166,14 @@ CPU_HOLD_STEPS = 128
 """Control steps a layout is held at the cpu preset (paper: 512): 4x the generator updates per hour."""
 CPU_BASELINE_BINS = 8
 """Start-time bins of the generator's baseline at the cpu preset (see GeneratorConfig.baseline_bins)."""
-CPU_ENTROPY_COEF = 0.2
+CPU_ENTROPY_COEF = 0.05
 """Entropy bonus of the generator's object categorical at the cpu preset (default 0.01). With 256 envs a
-window holds ~8 samples per object and advantages are normalised to unit std, so at 0.01 the categorical
-collapsed (p 0.05 -> 0.99 in 80 windows, armchair cell at 7253be7) onto the object whose placement had
-converged first, before the placement of the others or the controller could tell seats apart. At 0.2 an
-object has to lead by ~1 std of advantage to hold p = 0.9 (paper/protocol.md row 17)."""
+window holds ~8 samples per object and advantages are normalised to unit std; the categorical's fixed point is
+p_i ~ exp(A_i / coef). At 0.01 it collapsed (p 0.05 -> 0.99 in 80 windows, armchair cell at 7253be7) onto the
+object whose placement had converged first, before the others' placements or the controller could tell seats
+apart; at 0.2 it stayed near uniform (top p <= 0.08, entropy 3.39 of 3.47 after 16 min, c39f8e2): the objects'
+advantages differ by ~0.1-0.2 std this early. 0.05 turns a 0.14-std lead into ~16x the probability of the
+rest (paper/protocol.md row 17)."""
 CPU_CURVE_INTERVAL = 150
 """Iterations between ablation-curve points at the cpu preset (1.2M env steps; ~10 points in an hour-long cell)."""
 
