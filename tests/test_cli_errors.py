@@ -80,7 +80,7 @@ CASES = [
     (["bench", "--envs", "abc"], "--envs"),
     (["bench", "--steps", "0"], "--steps"),
     (["bench", "--layout-iterations", "-1"], "--layout-iterations"),
-    (["bench", "--layout-iterations", "3"], "--layout-iterations must be 0 (skip) or >= 8"),
+    (["bench", "--layout-iterations", "30"], "--layout-iterations must be 0 (skip) or >= 48"),
     (["bench", "--out", "results"], "--out"),
     # motion
     (["motion", "info", "missing.npz"], "does not exist"),

@@ -172,11 +172,14 @@ def run_bench(args) -> int:
         check_int(getattr(args, name), "--" + name.replace("_", "-"))
     backend = EnvConfig(backend=args.backend).resolved().backend
     preset = args.preset or ("paper" if backend == "mjx" and on_gpu else "cpu" if backend == "native" else "smoke")
-    layout_iterations = args.layout_iterations if args.layout_iterations is not None else (34 if backend == "native" else 0)
-    check_int(layout_iterations, "--layout-iterations", minimum=0)  # refused before anything compiles
-    if 0 < layout_iterations < 8:
-        raise InferactError(f"--layout-iterations must be 0 (skip) or >= 8 (the rates need a few logged iterations after "
-                            f"the compile), got {layout_iterations}")
+    layout_iterations = args.layout_iterations  # None: on native, the side-by-side bench's own length; on MJX, skip
+    if layout_iterations is None and backend != "native":
+        layout_iterations = 0
+    if layout_iterations is not None:
+        check_int(layout_iterations, "--layout-iterations", minimum=0)  # refused before anything compiles
+    if layout_iterations is not None and 0 < layout_iterations < 48:
+        raise InferactError(f"--layout-iterations must be 0 (skip) or >= 48 (timing starts after every layout program has "
+                            f"run once, ~38 iterations at the cpu preset), got {layout_iterations}")
     out = Path(args.out) if args.out else Path("results/bench") / f"{card_name()}.json"
     check_output_file(out, "--out", suffixes=(".json",), force=args.force)
     cfg = resolve_config(TrackConfig(motions=(args.motion,), preset=preset, env=EnvConfig(backend=backend)))
@@ -227,14 +230,16 @@ def run_bench(args) -> int:
         "compile_s": best["compile_s"],
         "rows": rows,
     }
-    if layout_iterations:
+    if layout_iterations != 0:
         from inferact.harness.bench_layout import bench_layout_vs_tracker
 
-        print(f"layout run vs tracker: {layout_iterations} PPO iterations each ({preset} preset, {args.motion}) ...", flush=True)
+        print(f"layout run vs tracker, side by side ({preset} preset, {args.motion}) ...", flush=True)
         side = bench_layout_vs_tracker(args.motion, preset, backend, layout_iterations)
         record["layout_vs_tracker"] = side
-        print(f"layout run {side['layout']['samples_per_s'] / 1e3:.2f}k samples/s, tracker {side['tracker']['samples_per_s'] / 1e3:.2f}k: "
-              f"{100 * side['layout_shortfall']:.0f} % slower; layout hook seconds {side['layout']['hook_seconds']}", flush=True)
+        hook = ", ".join(f"{k} {v['per_call_s']} s x {v['calls']}" for k, v in side["layout"]["hook"].items())
+        print(f"layout run {side['layout']['samples_per_s'] / 1e3:.2f}k samples/s, tracker {side['tracker']['samples_per_s'] / 1e3:.2f}k "
+              f"over iterations {side['layout']['timed_iterations']}: {100 * side['layout_shortfall']:.0f} % slower "
+              f"({side['extra_seconds']:.1f} s more, {side['extra_seconds_in_hook']:.1f} s of it in the hook: {hook})", flush=True)
     atomic_write_json(out, record)
     print(f"best: {record['physics_steps_per_s'] / 1e3:.0f}k physics steps/s, {best['control_steps_per_s'] / 1e3:.1f}k control "
           f"steps/s at {best['num_envs']} envs; PPO {record['ppo_samples_per_s'] / 1e3:.1f}k samples/s -> {out}")
@@ -258,8 +263,9 @@ def register(sub) -> None:
     p.add_argument("--no-ppo", action="store_true", help="physics and env steps only")
     p.add_argument("--layout-iterations", type=int, default=None, metavar="N",
                    help="also train a tracker and a full layout run N PPO iterations each on --motion, side by side, and "
-                        "record both rates and where the layout run's extra time goes (default 34 on the native backend, "
-                        "0 = skip, the default on MJX)")
+                        "record both rates (timed after every layout program has run once) and where the layout run's extra "
+                        "time goes (default on the native backend: twice that warm-up, 76 at the cpu preset; 0 = skip, the "
+                        "default on MJX)")
     p.add_argument("--out", help="output JSON (default results/bench/<card>.json, cpu-<N>core.json on a CPU)")
     from inferact.runs.cli_checks import add_force_option
 

@@ -387,9 +387,9 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
                  hook_seconds: dict | None = None) -> dict:
     """Run (or continue) the dual optimisation in ``run_dir``; writes every output and returns the summary.
 
-    ``hook_seconds`` (the bench's): a dict that collects the wall seconds of each part of the per-iteration hook
-    (``absorb``, ``frame_value``, ``finish_window``, ``start_window``, ``curve``), each waited for before the next;
-    None (training) leaves the hook asynchronous."""
+    ``hook_seconds`` (the bench's): a dict that collects, per part of the per-iteration hook (``absorb``,
+    ``frame_value``, ``finish_window``, ``start_window``, ``curve``), ``[iteration, seconds]`` of every call, each
+    waited for before the next; None (training) leaves the hook asynchronous."""
     from tqdm import tqdm
 
     from inferact.runs.tensorboard_log import write_events
@@ -429,10 +429,10 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     start = time.perf_counter()
     bar = tqdm(total=cfg.ppo.num_iterations, desc=f"layout:{cfg.variant}", unit="it", disable=not progress, dynamic_ncols=True)
 
-    def timed(part: str, t0: float, S) -> None:
+    def timed(part: str, t0: float, S, step: int) -> None:
         if hook_seconds is not None:
             jax.block_until_ready(S)
-            hook_seconds[part] = hook_seconds.get(part, 0.0) + time.perf_counter() - t0
+            hook_seconds.setdefault(part, []).append([step, time.perf_counter() - t0])
 
     def hook(ts, extras, metrics):
         S = box["S"]
@@ -440,13 +440,13 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
         t0 = time.perf_counter()
         if int(S.started):
             S = loop.absorb(S, extras)
-            timed("absorb", t0, S)
+            timed("absorb", t0, S, step)
         if step % cfg.frame_value_interval == 0:
             t0 = time.perf_counter()
             S, fv_stats = loop.train_frame_value(S)
             if fv_stats:
                 _append_jsonl(metrics_path, {"kind": "frame_value", "iteration": step, **fv_stats})
-            timed("frame_value", t0, S)
+            timed("frame_value", t0, S, step)
         if int(S.started) and int(S.window_steps) >= cfg.hold_steps:
             t0 = time.perf_counter()
             S, record = loop.finish_window(S)
@@ -456,13 +456,13 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
             _append_jsonl(metrics_path, rec)
             bar.set_postfix({"R": f"{np.mean(list(rec['generator_return'].values())):.3f}",
                              "top": f"{next(iter(rec['top_object_prob'].values())):.2f}"})
-            timed("finish_window", t0, S)
+            timed("finish_window", t0, S, step)
         if not int(S.started):
             t0 = time.perf_counter()
             S, fresh = loop.start_window(S)
             zeros = jnp.zeros_like(ts.episode.episode_return)
             ts = ts.replace(env_state=fresh, episode=ts.episode.replace(episode_return=zeros, length=jnp.zeros_like(zeros)))
-            timed("start_window", t0, (S, ts))
+            timed("start_window", t0, (S, ts), step)
         if every and step > 0 and step % every == 0:
             t0 = time.perf_counter()
             _append_jsonl(metrics_path, {**outputs.curve_point(S, st, evaluator, ts.model_params, step),
@@ -470,7 +470,7 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
                                          "train_seconds": prior_time["train_seconds"] + time.perf_counter() - start})
             # the event file is rebuilt whole from metrics.jsonl: at curve points (and at the end), not every window
             write_events(run_dir, outputs.read_jsonl(metrics_path), cfg.ppo.batch_size)
-            timed("curve", t0, S)
+            timed("curve", t0, S, step)
         box["S"] = S
         return ts
 
