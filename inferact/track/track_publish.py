@@ -71,6 +71,7 @@ def run_records(run_dir: Path) -> list[dict]:
             "threads": meta.get("threads"),
             "device": summary.get("device") or meta.get("device"),
             "machines": machines,
+            **({"packages": meta["packages"]} if isinstance(meta.get("packages"), dict) else {}),  # jax, mujoco, ... it ran with
             "preset": config.get("preset"),
             "train_minutes": round(float(clip["train_minutes"]), 2),
             "env_steps": int(clip["env_steps"]),
