@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from inferact.errors import InferactError
-from inferact.runs.cli_checks import add_force_option, check_output_folder
+from inferact.runs.cli_checks import add_force_option, add_motion_option, check_int, check_output_folder
 from inferact.runs.resume import RUN_OUTPUTS
 from inferact.track import train_command
 
@@ -121,8 +121,8 @@ def evaluate_run(run_dir: Path, num_rollouts: int | None = None) -> dict:
 
 
 def cmd_eval(args) -> int:
-    if args.rollouts is not None and not args.rollouts >= 1:
-        raise InferactError(f"--rollouts must be >= 1, got {args.rollouts}")
+    if args.rollouts is not None:
+        check_int(args.rollouts, "--rollouts")
     result = evaluate_run(Path(args.run_dir), args.rollouts)
     if args.json:
         print(json.dumps(result, indent=2))
@@ -139,8 +139,7 @@ def register(sub) -> None:
     t = s.add_parser("train", help="train the controller and the layout generator together (resumable)",
                      description="Dual optimisation of the imitation controller and the scene layout generator. "
                                  "Re-running the same command continues an unfinished run.")
-    t.add_argument("--motion", nargs="+", required=True, metavar="FILE",
-                   help="motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45")
+    add_motion_option(t)
     t.add_argument("--objects", default="builtin", help="'builtin' (32 objects) or a folder of object JSONs / meshes")
     t.add_argument("--variant", default="full", choices=VARIANT_NAMES, help="ablation variant (ablations/variants.py)")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")

@@ -126,3 +126,11 @@ def check_output_folder(path: str | Path, name: str = "--out", outputs: Iterable
 def add_force_option(parser, what: str = "existing outputs", default: str = "refuse") -> None:
     """The one ``--force`` flag every writing command has: "overwrite <what> (default: <default>)"."""
     parser.add_argument("--force", action="store_true", help=f"overwrite {what} (default: {default})")
+
+
+MOTION_SPEC_HELP = "motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45"
+
+
+def add_motion_option(parser) -> None:
+    """The one ``--motion`` option of every training command (tracker, layout runs)."""
+    parser.add_argument("--motion", nargs="+", required=True, metavar="FILE", help=MOTION_SPEC_HELP)

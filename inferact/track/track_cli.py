@@ -7,8 +7,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from inferact.errors import InferactError
-from inferact.runs.cli_checks import add_force_option, check_output_folder
+from inferact.runs.cli_checks import add_force_option, add_motion_option, check_int, check_output_folder
 from inferact.track import train_command
 
 
@@ -68,8 +67,7 @@ def cmd_eval(args) -> int:
     from inferact.eval.tracking import EvalConfig
     from inferact.track.tracker import evaluate_run
 
-    if not args.rollouts >= 1:
-        raise InferactError(f"--rollouts must be >= 1, got {args.rollouts}")
+    check_int(args.rollouts, "--rollouts")
     result, report = evaluate_run(Path(args.run_dir), EvalConfig(num_rollouts=args.rollouts), backend=args.backend)
     if args.json:
         print(json.dumps(result, indent=2))
@@ -87,8 +85,7 @@ def register(sub) -> None:
     s = p.add_subparsers(dest="track_command", metavar="SUBCOMMAND", required=True)
     t = s.add_parser("train", help="train the controller on clips (resumable)",
                      description="Train the PPO motion-imitation controller. Re-running the same command resumes an unfinished run.")
-    t.add_argument("--motion", nargs="+", required=True, metavar="FILE",
-                   help="motion files (.npy ASE, .npz) or procedural specs proc:KIND:HEIGHT[:SEED], e.g. proc:sit:0.45")
+    add_motion_option(t)
     t.add_argument("--layout", default="auto", help="'auto' (the object each motion implies), 'none', or a layout JSON for every clip")
     t.add_argument("--crop", default="auto", choices=("auto", "none"), help="crop real clips to their interaction window")
     t.add_argument("--preset", default="smoke", choices=("smoke", "cpu", "paper"),
