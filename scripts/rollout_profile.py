@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Where along its clip a trained controller loses reward: step-by-step terms of its rollouts.
 
-Prints, for the last checkpoint of a tracker run folder:
+Prints, for the last checkpoint of a run folder (tracker, layout run on its most probable layouts, SUMMON in physics):
 
 * the deterministic rollout from frame 0 without start noise (``inferact.viz.trajectory``): per
   printed step the simulated and reference pelvis height, the largest key-body error, the reward and
@@ -20,7 +20,6 @@ Prints, for the last checkpoint of a tracker run folder:
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -49,19 +48,13 @@ def profile(run: Path, steps: int | None, every: int) -> None:
 
 
 def _controller_env(run: Path, evaluation: bool):
-    """(policy networks, params, motion names, env): the evaluation's env, or its unperturbed twin."""
-    import dataclasses
+    """(policy networks, params, motion names, env): the evaluation's env, or its unperturbed twin.
 
-    from inferact.eval.tracking import EvalConfig, eval_env_config
+    Any trained run folder: a tracker run, a layout run (on its most probable layouts) or SUMMON in physics."""
+    from inferact.eval.tracking import EvalConfig
     from inferact.viz.trajectory import load_controller
-    from inferact.track.tracker import config_from_dict, setup
 
-    _, networks, params, names, _, _ = load_controller(run)
-    cfg = config_from_dict(json.loads((run / "config.json").read_text()))
-    env_config = eval_env_config(cfg.env, EvalConfig())
-    if not evaluation:
-        env_config = dataclasses.replace(env_config, init_pos_noise=0.0, init_joint_noise=0.0)
-    env = setup(cfg).env(env_config)
+    env, networks, params, names, _, _ = load_controller(run, EvalConfig() if evaluation else None)
     return networks, params, names, env
 
 
@@ -127,7 +120,7 @@ def from_starts(run: Path, starts: list[float]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("run", type=Path, help="a tracker run folder with a checkpoint")
+    parser.add_argument("run", type=Path, help="a run folder with a checkpoint (tracker, layout or SUMMON in physics)")
     parser.add_argument("--steps", type=int, default=None, help="print only the first STEPS steps (default: all)")
     parser.add_argument("--every", type=int, default=10, help="print every EVERY-th step (default 10)")
     parser.add_argument("--perturbed", type=int, default=0, metavar="N",

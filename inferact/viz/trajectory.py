@@ -107,10 +107,11 @@ def rollout(env, networks, params, motion_id: int, ref_qpos: np.ndarray, name: s
     return Trajectory(name, 1.0 / env.dt, np.asarray(qpos[: n + 1], np.float64), np.asarray(ref_qpos)[frames], terms, layout)
 
 
-def _quiet_eval(config):
+def _quiet_eval(config, evaluation=None):
+    """The evaluation's env config; without its start noise unless ``evaluation`` (an EvalConfig) is given."""
     from inferact.eval.tracking import EvalConfig, eval_env_config
 
-    return eval_env_config(config, EvalConfig(init_pos_noise=0.0, init_joint_noise=0.0))
+    return eval_env_config(config, evaluation or EvalConfig(init_pos_noise=0.0, init_joint_noise=0.0))
 
 
 def controller_dir(run_dir: str | Path) -> Path:
@@ -126,11 +127,12 @@ def controller_dir(run_dir: str | Path) -> Path:
     return run_dir / "tracker" if not isinstance(top, dict) or "ppo" not in top else run_dir
 
 
-def load_controller(run_dir: str | Path):
+def load_controller(run_dir: str | Path, evaluation=None):
     """(env without start noise, networks, params, names, motions, layouts) of a trained run folder.
 
     Accepts a tracker run, a SUMMON-in-physics run (its ``tracker/``) or a layout run (its most
-    probable layouts, from ``generator.json``).
+    probable layouts, from ``generator.json``). With ``evaluation`` (an ``EvalConfig``) the env is the
+    evaluation's, start noise included.
     """
     from inferact.rl import checkpoint as ckpt
     from inferact.rl.networks import make_ppo_networks
@@ -154,7 +156,7 @@ def load_controller(run_dir: str | Path):
         if not gen_path.is_file():
             raise InferactError(f"{run_dir} has no generator.json; finish the layout run first")
         layouts = most_probable_layouts(json.loads(gen_path.read_text()))
-        env = st.env(_quiet_eval(cfg.env), layouts=layouts)
+        env = st.env(_quiet_eval(cfg.env, evaluation), layouts=layouts)
         train_env = st.env()
     else:
         from inferact.track.tracker import config_from_dict, setup
@@ -162,7 +164,7 @@ def load_controller(run_dir: str | Path):
         cfg = config_from_dict(d)
         st = setup(cfg)
         layouts = list(st.layouts)
-        env = st.env(_quiet_eval(cfg.env))
+        env = st.env(_quiet_eval(cfg.env, evaluation))
         train_env = st.env()
     networks = make_ppo_networks(cfg.ppo.network, env.observation_size, env.action_size, cfg.ppo.obs_clip)
     ts = ckpt.load_checkpoint(latest, init_train_state(train_env, networks, cfg.ppo))
