@@ -365,3 +365,16 @@ def test_force_help_reads_right():
     force = [h for h in helps if h.startswith("overwrite")]
     assert force and not [h for h in force if h.startswith(("overwrite existing an ", "overwrite existing the ",
                                                              "overwrite existing a ", "overwrite runs:"))], force
+
+
+def test_a_run_caption_names_each_command_its_commits_and_machine(tmp_path):
+    from inferact.runs.run_dir import run_caption
+
+    assert run_caption(tmp_path) == ""  # no meta.json: no caption, never an error
+    call = {"commit": "a" * 40, "dirty": False, "machine": {"cpu_model": "AMD EPYC", "cores": 2},
+            "command": ["/x/inferact/__main__.py", "track", "train", "--seed", "0"]}
+    resumed = {**call, "commit": "b" * 40, "dirty": True, "command": call["command"] + ["--resume"]}
+    meta = {"device": "cpu:cpu (x1)", "backend": "native", "segments": [call, resumed]}
+    (tmp_path / "meta.json").write_text(json.dumps(meta))
+    assert run_caption(tmp_path) == ("inferact track train --seed 0 ; inferact track train --seed 0 --resume\n"
+                                     "commit aaaaaaa, bbbbbbb (dirty tree) - cpu:cpu (x1), AMD EPYC 2 cores, native")

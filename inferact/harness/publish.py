@@ -325,7 +325,7 @@ def _option(command, flag: str):
 def cell_record(cell, root: Path, layout: dict) -> dict:
     """``record.json`` of a cell whose run folder holds its summary (see the module docstring)."""
     from inferact.harness.table import record_from_summary
-    from inferact.track.track_publish import segment_commits, segment_machines
+    from inferact.runs.run_dir import segment_commits, segment_machines
 
     run_dir, identity = cell.run_dir, cell.identity()
     summary = _read(cell.summary_path)
@@ -409,12 +409,14 @@ def write_curve(cell, out_dir: Path) -> Path | None:
     """``learning_curve.csv`` / ``.png`` of a physics cell into ``out_dir`` (None for kinematic SUMMON)."""
     if not cell.method.physics:
         return None
+    from inferact.runs.run_dir import run_caption
     from inferact.track.tracker import write_eval_curve, write_learning_curve
 
+    caption = run_caption(cell.run_dir)  # the cell's own command (SUMMON in physics: not its inner tracker's)
     if cell.method.kind == "layout":
-        return write_eval_curve(_layout_evals(cell.run_dir), out_dir)
+        return write_eval_curve(_layout_evals(cell.run_dir), out_dir, caption)
     tracker = cell.run_dir / "tracker" if (cell.run_dir / "tracker").is_dir() else cell.run_dir
-    return write_learning_curve(tracker, out_dir=out_dir)
+    return write_learning_curve(tracker, out_dir=out_dir, caption=caption)
 
 
 def copy_run(cell, root: Path, dest: Path) -> Path:

@@ -313,6 +313,31 @@ def read_meta(run_dir: str | Path) -> dict[str, Any]:
     return meta if isinstance(meta, dict) else {}
 
 
+def segment_commits(meta: dict) -> list[str]:
+    """The commits of a run continued over several calls (``meta.json`` segments), each once, in order."""
+    return list(dict.fromkeys(s.get("commit") for s in meta.get("segments") or [] if s.get("commit")))
+
+
+def segment_machines(meta: dict) -> list[dict]:
+    """Each call's CPU (``meta.json`` segments' ``machine``, recorded since 2026-12-18; older runs have none), each once."""
+    return list({json.dumps(s["machine"], sort_keys=True): s["machine"] for s in meta.get("segments") or [] if s.get("machine")}.values())
+
+
+def run_caption(run_dir: str | Path) -> str:
+    """Where a run folder's figures come from, for their footer: each call's command (as ``inferact ...``), the
+    commit(s), the device and CPU, from ``meta.json``; "" when it has none."""
+    meta = read_meta(run_dir)
+    segments = [s for s in meta.get("segments") or [] if isinstance(s, dict)]
+    if not segments:
+        return ""
+    commands = dict.fromkeys(" ".join(["inferact", *map(str, s["command"][1:])]) for s in segments if s.get("command"))
+    dirty = " (dirty tree)" if any(s.get("dirty") for s in segments) else ""
+    commits = ", ".join(c[:7] for c in segment_commits(meta)) or "unknown"
+    cpus = ", ".join(f"{m.get('cpu_model')} {m.get('cores')} cores" for m in segment_machines(meta))
+    machine_text = ", ".join(t for t in (meta.get("device"), cpus, meta.get("backend")) if t)
+    return f"{' ; '.join(commands)}\ncommit {commits}{dirty} - {machine_text}"
+
+
 def read_status(run_dir: str | Path, meta: dict | None = None) -> RunStatus | None:
     """The run's :class:`RunStatus` (None when its meta.json has none it can read).
 

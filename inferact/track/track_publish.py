@@ -18,6 +18,7 @@ import shutil
 from pathlib import Path
 
 from inferact.errors import InferactError
+from inferact.runs.run_dir import segment_commits, segment_machines
 
 KEY = ("motion", "backend", "device", "run")
 OVERRIDE = "support_override.json"
@@ -39,16 +40,6 @@ def machine_kind(device: str | None) -> str:
 def run_name(run_dir: Path) -> str:
     """The folder name, with its parent's when it is a seed folder (``.../armchair/s0`` -> ``armchair_s0``)."""
     return f"{run_dir.parent.name}_{run_dir.name}" if re.fullmatch(r"s\d+", run_dir.name) else run_dir.name
-
-
-def segment_commits(meta: dict) -> list[str]:
-    """The commits of a run continued over several calls (``meta.json`` segments), each once, in order."""
-    return list(dict.fromkeys(s.get("commit") for s in meta.get("segments") or [] if s.get("commit")))
-
-
-def segment_machines(meta: dict) -> list[dict]:
-    """Each call's CPU (``meta.json`` segments' ``machine``, recorded since 2026-12-18; older runs have none), each once."""
-    return list({json.dumps(s["machine"], sort_keys=True): s["machine"] for s in meta.get("segments") or [] if s.get("machine")}.values())
 
 
 def run_records(run_dir: Path) -> list[dict]:

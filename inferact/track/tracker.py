@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import textwrap
 import time
 from dataclasses import dataclass, field
 from functools import partial
@@ -20,6 +21,7 @@ import numpy as np
 from inferact.errors import InferactError
 from inferact.runs.atomic import atomic_savefig, atomic_write_json, atomic_write_text
 from inferact.eval.tracking import EvalConfig, EvalReport, eval_env_config, evaluate
+from inferact.runs.run_dir import run_caption
 from inferact.runs.tensorboard_log import write_events
 from inferact.motion.motion import Motion
 from inferact.rl import checkpoint as ckpt
@@ -347,19 +349,22 @@ def make_summary(st: TrackerSetup, final_eval: dict, train_seconds: float) -> di
     }
 
 
-def write_learning_curve(run_dir: Path, out_dir: Path | None = None) -> Path:
+def write_learning_curve(run_dir: Path, out_dir: Path | None = None, caption: str | None = None) -> Path:
     """``learning_curve.csv`` (+ ``.png``, + the TensorBoard events): tracking score and success per clip vs env steps
     and vs wall minutes, from metrics.jsonl. ``out_dir``: the curve goes there instead (a published copy), and the
-    run's TensorBoard events are left alone."""
+    run's TensorBoard events are left alone. ``caption``: the figure's footer (default: the run's own command,
+    commit and machine, :func:`run_caption`)."""
     records = read_jsonl(run_dir / "metrics.jsonl")
     if out_dir is None:
         write_events(run_dir, records)
-    return write_eval_curve([r for r in records if r.get("kind") == "eval"], out_dir or run_dir)
+    caption = run_caption(run_dir) if caption is None else caption
+    return write_eval_curve([r for r in records if r.get("kind") == "eval"], out_dir or run_dir, caption)
 
 
-def write_eval_curve(evals: list[dict], out_dir: Path) -> Path:
+def write_eval_curve(evals: list[dict], out_dir: Path, caption: str = "") -> Path:
     """``out_dir/learning_curve.csv`` and ``.png`` from evaluation records (``env_steps``, ``train_seconds`` and
-    ``clips``: per clip ``motion``, ``tracking_score``, ``success_rate``), as the tracker's metrics.jsonl holds them."""
+    ``clips``: per clip ``motion``, ``tracking_score``, ``success_rate``), as the tracker's metrics.jsonl holds them;
+    ``caption`` (where the numbers come from) under the plots."""
     out_dir = Path(out_dir)
     path = out_dir / "learning_curve.csv"
     rows = ["env_steps,train_minutes,motion,tracking_score,success_rate"]
@@ -384,7 +389,12 @@ def write_eval_curve(evals: list[dict], out_dir: Path) -> Path:
             for a, t in zip(axes[row], ("tracking score", "success rate")):
                 a.set_xlabel(xlabel), a.set_ylabel(t), a.set_ylim(0, 1.02), a.grid(alpha=0.3)
         axes[0, 0].legend(fontsize=7)
-        fig.tight_layout()
+        if caption:  # the command may be long: wrapped, in the space tight_layout leaves below the plots
+            text = "\n".join(textwrap.fill(line, 160) for line in caption.splitlines())
+            fig.text(0.01, 0.005, text, fontsize=6, va="bottom", family="monospace")
+            fig.tight_layout(rect=(0, 0.012 * (text.count("\n") + 2), 1, 1))
+        else:
+            fig.tight_layout()
         atomic_savefig(fig, out_dir / "learning_curve.png", dpi=110)
         plt.close(fig)
     return path
