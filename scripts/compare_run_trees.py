@@ -5,8 +5,8 @@ Run the same commands with the same seeds from two commits (each from its own gi
 
     python scripts/compare_run_trees.py OLD_TREE NEW_TREE
 
-compares, at the same relative paths: every ``metrics.jsonl`` row (keys of wall time dropped: ``*_seconds``,
-``*_s``, ``samples_per_s``, minutes), every array of every ``.npz`` (``np.array_equal``, so bit for bit) and every
+compares, at the same relative paths: every ``metrics.jsonl`` row (without the wall-clock keys the resume tests
+drop too, ``tests/run_outputs.TIMING_KEYS``), every array of every ``.npz`` (``np.array_equal``, so bit for bit) and every
 ``table1.md`` without its Minutes columns. Prints what it checked and ``ALL IDENTICAL`` or each difference;
 exits 1 on a difference.
 """
@@ -16,22 +16,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import sys
 from pathlib import Path
 
 import numpy as np
 
-# Wall-time keys: they differ between any two runs and are not results.
-TIMING_KEY = re.compile(r"(time|_s$|seconds|minutes|samples_per|steps_per|wall|elapsed)", re.I)
-
-
-def without_timing(value):
-    if isinstance(value, dict):
-        return {k: without_timing(v) for k, v in value.items() if not TIMING_KEY.search(k)}
-    if isinstance(value, list):
-        return [without_timing(v) for v in value]
-    return value
+# the tests' definition of a run's wall-clock fields, so this check and theirs drop the same keys
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from run_outputs import timeless  # noqa: E402
 
 
 def files_named(root: Path, keep) -> set[str]:
@@ -63,7 +55,7 @@ def compare(a: Path, b: Path) -> tuple[dict, list[str]]:
         return sorted(fa & fb)
 
     for rel in paired(lambda f: f == "metrics.jsonl", "metrics.jsonl"):
-        ra, rb = ([without_timing(json.loads(line)) for line in open(root / rel) if line.strip()] for root in (a, b))
+        ra, rb = ([timeless(json.loads(line)) for line in open(root / rel) if line.strip()] for root in (a, b))
         checked["metrics files"] += 1
         checked["rows"] += len(ra)
         if len(ra) != len(rb):
