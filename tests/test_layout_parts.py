@@ -219,3 +219,42 @@ def test_baseline_advantages_subtract_each_start_bin_own_mean():
     assert float(adv1[0]) > 1.0 and float(base1[0, 0]) == pytest.approx(float(jnp.mean(ret)))
     _, later, _ = baseline_advantages(ret, group, new_base, new_set, 0.5)
     np.testing.assert_allclose(np.asarray(later), [[0.9, 0.1]], atol=1e-6)  # means equal to the baselines: unchanged
+
+
+def test_generator_in_return_units_follows_how_much_better_an_object_is():
+    """The generator's own update on a synthetic bandit (no physics): one of 8 objects leads the rest by a
+    noise-level 0.03 (noise std 0.15). With unit-std advantages that lead is all the categorical sees and it
+    concentrates on the object; in return units (the cpu preset, paper/protocol.md row 18) the lead buys e^(0.03 /
+    0.05) ~ 1.8x and the mass stays shared; a lead of 0.3 wins in both."""
+    from inferact.layout import generator as gen
+    from inferact.layout.config import GeneratorConfig
+    from inferact.layout.dual import baseline_advantages
+
+    shape = gen.GeneratorShape(num_motions=1, num_slots=1, num_objects=8)
+    B = 256
+    motion, mask = jnp.zeros((B,), jnp.int32), jnp.ones((B, 1))
+
+    def top_probability(normalize: bool, lead: float, windows: int = 120) -> float:
+        config = GeneratorConfig(entropy_coef=0.05, normalize_advantages=normalize)
+        opt = gen.optimizer(config)
+        params = gen.init_generator(jax.random.PRNGKey(0), shape, config)
+        means = jnp.zeros(8).at[0].set(lead) + 0.3
+
+        def window(carry, _):
+            params, opt_state, base, base_set, key = carry
+            key, k_s, k_r = jax.random.split(key, 3)
+            ids, u, logp = gen.sample(params, k_s, motion, shape, config)
+            ret = means[ids[:, 0]] + 0.15 * jax.random.normal(k_r, (B,))
+            adv, base, base_set = baseline_advantages(ret, jnp.zeros((B,), jnp.int32), base, base_set, 0.1, normalize)
+            batch = {"motion": motion, "ids": ids, "u": u, "mask": mask, "old_logp": logp[:, 0], "adv": adv}
+            params, opt_state, _ = gen.update(params, opt_state, batch, shape, config, opt)
+            return (params, opt_state, base, base_set, key), None
+
+        carry = (params, opt.init(params), jnp.zeros((1, 1)), jnp.zeros((1, 1)), jax.random.PRNGKey(1))
+        (params, *_), _ = jax.jit(lambda c: jax.lax.scan(window, c, None, length=windows))(carry)
+        return float(jax.nn.softmax(gen.object_logits(params, motion[:1], shape)[0, 0])[0])
+
+    normalised, in_units = top_probability(True, 0.03), top_probability(False, 0.03)
+    assert normalised > 0.5, normalised
+    assert in_units < 0.35, in_units
+    assert top_probability(False, 0.3) > 0.8

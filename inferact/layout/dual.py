@@ -207,9 +207,11 @@ def split_rows(st: LayoutSetup, values: np.ndarray) -> list[np.ndarray]:
     return [values[s:s + m.num_frames] for s, m in zip(st.row_starts, st.motions)]
 
 
-def baseline_advantages(ret: jax.Array, group: jax.Array, baseline: jax.Array, baseline_set: jax.Array, rate: float):
-    """Normalised advantages of one window's returns ``ret`` (B,) against a running-mean baseline per group
-    (``group`` (B,) indexes the flattened ``baseline`` (M, K)); a group's first window sets its baseline.
+def baseline_advantages(ret: jax.Array, group: jax.Array, baseline: jax.Array, baseline_set: jax.Array, rate: float,
+                        normalize: bool = True):
+    """Advantages of one window's returns ``ret`` (B,) against a running-mean baseline per group (``group`` (B,)
+    indexes the flattened ``baseline`` (M, K)); a group's first window sets its baseline. ``normalize``: divided by
+    the window's std (unit-std advantages), else in the return's own units (``generator.normalize_advantages``).
     Returns (advantages (B,), new baseline, new baseline_set), the last two shaped like ``baseline``."""
     shape = baseline.shape
     onehot = jax.nn.one_hot(group, baseline.size)
@@ -218,7 +220,8 @@ def baseline_advantages(ret: jax.Array, group: jax.Array, baseline: jax.Array, b
     old, old_set = baseline.reshape(-1), baseline_set.reshape(-1)
     base = jnp.where(old_set > 0, old, mean)
     adv = ret - base[group]
-    adv = adv / (jnp.std(adv) + 1e-6)
+    if normalize:
+        adv = adv / (jnp.std(adv) + 1e-6)
     new_base = jnp.where(n > 0, base + rate * (mean - base), old)
     return adv, new_base.reshape(shape), jnp.maximum(old_set, (n > 0).astype(jnp.float32)).reshape(shape)
 
@@ -234,7 +237,7 @@ class DualLoop:
         gamma = cfg.ppo.discount
         B, M, L = cfg.ppo.num_envs, len(st.motions), cfg.env.num_slots
         K = gcfg.baseline_bins
-        self.gen_opt = optax.chain(optax.clip_by_global_norm(gcfg.max_grad_norm), optax.adam(gcfg.learning_rate))
+        self.gen_opt = gen.optimizer(gcfg)
         self.fv_opt, self._fv_train = fv.make_frame_value_trainer(cfg.frame_value.learning_rate, cfg.frame_value.steps)
         centre, half = jnp.asarray(st.frame.centre), jnp.asarray(st.frame.half_extent)
         support = jnp.asarray(st.support_centers)
@@ -264,18 +267,6 @@ class DualLoop:
                           window_steps=jnp.zeros((), jnp.int32), started=jnp.ones((), jnp.int32))
             return S, fresh
 
-        def generator_loss(params, batch):
-            lp = gen.log_prob(params, batch["motion"], jnp.maximum(batch["ids"], 0), batch["u"], shape, gcfg)
-            lp = jnp.sum(lp * batch["mask"], axis=-1)
-            ratio = jnp.exp(lp - batch["old_logp"])
-            adv = batch["adv"]
-            eps = gcfg.clip_epsilon
-            surrogate = jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - eps, 1 + eps) * adv)
-            ent = jnp.sum(gen.categorical_entropy(params, batch["motion"], shape) * batch["mask"]) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
-            return -jnp.mean(surrogate) - gcfg.entropy_coef * ent, {"generator/entropy": ent, "generator/ratio": jnp.mean(ratio)}
-
-        grad = jax.grad(generator_loss, has_aux=True)
-
         def finish_window(S: LayoutState):
             r_track, acc = cg.window_returns(S.acc, gamma, variant.use_contact_gate)
             q = gen.realise(S.window_u, S.window_motion, centre, half)
@@ -293,17 +284,11 @@ class DualLoop:
             onehot = jax.nn.one_hot(S.window_motion, M)
             n_m = jnp.sum(onehot, axis=0)
             adv, new_base, new_set = baseline_advantages(ret, S.window_motion * K + S.window_bin, S.baseline, S.baseline_set,
-                                                         gcfg.baseline_rate)
+                                                         gcfg.baseline_rate, gcfg.normalize_advantages)
             batch = {"motion": S.window_motion, "ids": S.window_ids, "u": S.window_u, "mask": S.window_mask,
                      "old_logp": jnp.sum(S.window_logp * S.window_mask, axis=-1), "adv": adv}
 
-            def epoch(carry, _):
-                params, opt_state = carry
-                g, stats = grad(params, batch)
-                updates, opt_state = self.gen_opt.update(g, opt_state, params)
-                return (optax.apply_updates(params, updates), opt_state), stats
-
-            (params, opt_state), stats = jax.lax.scan(epoch, (S.gen_params, S.gen_opt), None, length=gcfg.epochs)
+            params, opt_state, stats = gen.update(S.gen_params, S.gen_opt, batch, shape, gcfg, self.gen_opt)
             per_motion = lambda x: jnp.sum(onehot * x[:, None], axis=0) / jnp.maximum(n_m, 1.0)  # noqa: E731
             record = {
                 "generator_return": per_motion(ret), "track_return": per_motion(r_track), "prior_penalty": per_motion(penalty),
@@ -312,7 +297,7 @@ class DualLoop:
                 "window_tracking_score": jnp.sum(onehot * S.reward_sum[:, None], 0) / jnp.maximum(jnp.sum(onehot * acc.steps[:, None], 0), 1.0),
                 "contact_rate": jnp.sum(onehot * acc.contact_steps[:, None], 0) / jnp.maximum(jnp.sum(onehot * acc.steps[:, None], 0), 1.0),
                 "episodes": per_motion(acc.episodes),
-                **{k: v[-1] for k, v in stats.items()},
+                **stats,
             }
             S = S.replace(gen_params=params, gen_opt=opt_state, baseline=new_base, baseline_set=new_set,
                           started=jnp.zeros((), jnp.int32))

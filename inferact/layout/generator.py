@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 
 from inferact.layout.config import GeneratorConfig
 
@@ -129,6 +130,43 @@ def sample(params: dict, key: jax.Array, motion_ids, shape: GeneratorShape, conf
     mean = placement_mean(params, motion_ids, ids, shape)
     u = mean + jnp.exp(log_std(params, config)) * jax.random.normal(k_u, mean.shape)
     return ids, u, log_prob(params, motion_ids, ids, u, shape, config)
+
+
+# ---- the PPO (contextual bandit) update ----------------------------------------------------------------
+
+def optimizer(config: GeneratorConfig) -> optax.GradientTransformation:
+    """Adam with a global-norm clip: the generator's optimiser."""
+    return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.learning_rate))
+
+
+def surrogate_loss(params: dict, batch: dict, shape: GeneratorShape, config: GeneratorConfig):
+    """PPO's clipped surrogate of one window's samples minus the entropy bonus on the object categorical.
+
+    ``batch``: motion (B,), ids (B, L) (-1: empty slot), u (B, L, 3), mask (B, L), old_logp (B,), adv (B,).
+    Returns (loss, stats)."""
+    lp = log_prob(params, batch["motion"], jnp.maximum(batch["ids"], 0), batch["u"], shape, config)
+    lp = jnp.sum(lp * batch["mask"], axis=-1)
+    ratio = jnp.exp(lp - batch["old_logp"])
+    adv, eps = batch["adv"], config.clip_epsilon
+    surrogate = jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - eps, 1 + eps) * adv)
+    ent = jnp.sum(categorical_entropy(params, batch["motion"], shape) * batch["mask"]) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
+    return -jnp.mean(surrogate) - config.entropy_coef * ent, {"generator/entropy": ent, "generator/ratio": jnp.mean(ratio)}
+
+
+def update(params: dict, opt_state, batch: dict, shape: GeneratorShape, config: GeneratorConfig,
+           opt: optax.GradientTransformation):
+    """``config.epochs`` gradient steps of :func:`surrogate_loss` on one window's batch; (params, opt_state, stats
+    of the last step)."""
+    grad = jax.grad(surrogate_loss, has_aux=True)
+
+    def epoch(carry, _):
+        params, opt_state = carry
+        g, stats = grad(params, batch, shape, config)
+        updates, opt_state = opt.update(g, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), stats
+
+    (params, opt_state), stats = jax.lax.scan(epoch, (params, opt_state), None, length=config.epochs)
+    return params, opt_state, {k: v[-1] for k, v in stats.items()}
 
 
 # ---- placement frame -----------------------------------------------------------------------------
