@@ -173,3 +173,71 @@ def test_checkpoint_without_the_generator_state_is_refused(run_dir, tmp_path, ca
     err = capsys.readouterr().err
     assert "holds no layout generator state" in err and "--force" in err and err.count("\n") == 1, err
     assert (out / "meta.json").read_text() == meta
+
+
+@pytest.mark.slow
+def test_a_run_without_env_state_resumes_with_a_fresh_window(tmp_path, monkeypatch):
+    """``ppo.checkpoint_env_state=false`` (the paper preset: a GPU's envs are too large to carry between machines):
+    a run stopped just after its iteration-3 checkpoint, whose window was then under way, resumes with everything
+    but the envs (the generator, its optimiser and baselines as saved), drops that window and starts a new one at
+    its first iteration, and finishes with every record once."""
+    import shutil
+
+    import jax
+    import numpy as np
+
+    from inferact.layout import dual
+    from inferact.rl import checkpoint as ckpt
+
+    out = tmp_path / "run"
+    args = ARGS + ["ppo.checkpoint_env_state=false", "--out", str(out)]
+    save = ckpt.save_checkpoint
+
+    def save_then_stop(directory, train_state, *a, **k):  # Ctrl-C right after the first checkpoint is on disk
+        path = save(directory, train_state, *a, **k)
+        if path.name == "ckpt_0000000003":
+            raise KeyboardInterrupt
+        return path
+
+    monkeypatch.setattr(ckpt, "save_checkpoint", save_then_stop)
+    assert main(args) == 130
+    monkeypatch.setattr(ckpt, "save_checkpoint", save)
+    saved = tmp_path / "ckpt_0000000003"
+    shutil.copytree(out / "checkpoints" / "ckpt_0000000003", saved)
+    assert not ckpt.env_state_saved(saved)
+    assert not [e for e in json.loads((saved / "manifest.json").read_text())["leaves"] if e["key"].startswith(".env_state")]
+
+    starts = []  # the LayoutState each start_window of the resumed run is given
+    init = dual.DualLoop.__init__
+
+    def spying_init(self, *a, **k):
+        init(self, *a, **k)
+        start = self.start_window
+
+        def spy(S):
+            starts.append(jax.device_get(S))
+            return start(S)
+
+        self.start_window = spy
+
+    monkeypatch.setattr(dual.DualLoop, "__init__", spying_init)
+    assert main(args) == 0
+    segments = json.loads((out / "meta.json").read_text())["segments"]
+    assert [s["status"] for s in segments] == ["interrupted", "finished"]
+    assert all(s["device"].startswith("cpu:") for s in segments)  # each call names what it computed on
+    assert json.loads((out / "summary.json").read_text())["finished"]
+    stored = ckpt.load_checkpoint(saved, starts[0], extra=dual.CHECKPOINT_EXTRA)
+    assert int(stored.started) == 1 and int(stored.window_steps) == 0  # saved mid-window: the window had just begun
+    for field in ("gen_params", "gen_opt", "baseline", "baseline_set", "rng"):  # only a window's end changes these
+        a, b = jax.tree_util.tree_leaves(getattr(stored, field)), jax.tree_util.tree_leaves(getattr(starts[0], field))
+        assert all(np.array_equal(jax.random.key_data(x) if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key) else x,
+                                  jax.random.key_data(y) if jax.dtypes.issubdtype(y.dtype, jax.dtypes.prng_key) else y)
+                   for x, y in zip(a, b)), field
+    assert int(starts[0].started) == 0  # the window in flight at the checkpoint was dropped, a new one starts
+    rows = records(out / "metrics.jsonl")
+    train = [int(r["iteration"]) for r in rows if r["kind"] == "train"]
+    assert train == [1, 2, 3, 4, 5, 6]  # none doubled, none lost
+    # windows: 8 control steps = 2 iterations of 4; the first segment's at 3, then the fresh window of 4-6
+    assert [r["iteration"] for r in rows if r["kind"] == "window"] == [3, 6]
+    assert [r["iteration"] for r in rows if r["kind"] == "eval"] == [3, 6]
+    assert len(starts) == 2  # iteration 4 (the fresh window) and 6 (after its end)

@@ -333,6 +333,51 @@ def test_the_suite_restores_published_cells_and_retrains_a_changed_one(trained, 
     assert [s.name for s in launched] == ["table1/summon_physics/sit_h0.45_s0/s0"]
 
 
+def test_paper_cells_publish_into_results_table1_paper_and_name_their_cards(trained, tmp_path, monkeypatch, capsys):
+    """The paper preset publishes and restores by default in results/table1_paper (as cpu in results/table1_cpu);
+    a cell continued over two lent GPUs names both cards; a --no-train rebuild on a CPU restores the GPU's cells
+    (its config is the GPU's: MJX is named in the cell's command) and shows the rest pending in results/table1.md."""
+    from inferact.cli import main
+    from inferact.harness.suites import folder_motions
+    from inferact.motion.motion import save_npz
+    from inferact.motion.procedural import synthesize
+
+    _, result = trained
+    clips = tmp_path / "clips"
+    clips.mkdir()
+    save_npz(synthesize("sit", 0.45), clips / "my_sit.npz")
+    root_a = tmp_path / "gpu" / "runs" / "paper"
+    a = {c.name: c for c in expand_suite("table1", "paper", root=root_a, program=("inferact",), motions=folder_motions(clips))}
+    summon, physics = a["table1/summon/my_sit/s0"], a["table1/summon_physics/my_sit/s0"]
+    assert "env.backend=mjx" in physics.command
+    fake_summon(summon)
+    fake_physics(physics, summon, result.train_state, finished=True)
+    h100, h200 = "gpu:NVIDIA H100 80GB HBM3 (x1)", "gpu:NVIDIA H200 (x1)"
+    meta = _meta(physics)
+    meta.update(device=h100, backend="mjx", threads=None)
+    meta["segments"][0]["device"], meta["segments"][1]["device"] = h100, h200
+    _json(physics.run_dir / "meta.json", meta)
+    summary = json.loads(physics.summary_path.read_text())
+    _json(physics.summary_path, {**summary, "device": h200})
+    published = tmp_path / "results" / "table1_paper"  # where the suite publishes by default, from the repo root
+    for cell in (summon, physics):
+        publish.publish_cell(cell, root_a, published)
+    record = json.loads((published / "my_sit" / "summon_physics" / "s0" / "record.json").read_text())
+    assert record["preset"] == "paper" and record["machine"]["device"] == h200 and record["machine"]["devices"] == [h100, h200]
+
+    monkeypatch.chdir(tmp_path)  # another machine: default root runs/paper, default publish and results folders
+    argv = ["suite", "table1", "--preset", "paper", "--motions", str(clips), "--methods", "summon_physics,inferact",
+            "--no-procedural", "--no-media", "--no-train", "--seeds", "0,1"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "published: table1/summon/my_sit/s0" in out and "published: table1/summon_physics/my_sit/s0" in out
+    assert "pending: table1/summon_physics/my_sit/s1" in out and "pending: table1/inferact/my_sit/s0" in out
+    table = (tmp_path / "results" / "table1.md").read_text()
+    assert "| SUMMON in physics | my_sit | 0.500 ± 0.000 | 0.250 ± 0.000 | 1.5 | 0.00M | 1 + 1 pending |" in table
+    assert "| Ours | my_sit | pending | pending | — | — | 0 + 2 pending |" in table
+    assert (tmp_path / "runs" / "paper" / "table1" / "summon_physics" / "my_sit" / "s0" / "published.json").is_file()
+
+
 def test_pending_cells_are_pending_in_the_markdown_table(tmp_path):
     from inferact.harness.table import RunRecord, write_table
 

@@ -47,8 +47,11 @@ def test_paper_suites_cover_motions_and_seeds(tmp_path):
     ablation = expand_suite("ablation", "paper", root=tmp_path, program=PROGRAM, motions=proc)
     assert len(ablation) == 5 * 5 * 3
     assert {_arg(c.command, "--variant") for c in ablation} == {"full", "no_pose_prior", "plain_rl", "no_contact_gate", "prior_paper_eq5"}
-    # every physics run of the paper preset gets the same slot count (same controller network) and nothing else
-    assert all(c.command[c.command.index("--set") + 1:] == ("env.num_slots=3",) for c in ablation) and PRESETS["paper"].seeds == (0, 1, 2)
+    # every physics run of the paper preset gets the same slot count (same controller network), MJX by name (its
+    # record restores on a CPU too) and checkpoints without the envs' state (a cell moves between lent GPUs)
+    sets = ("env.backend=mjx", "ppo.checkpoint_env_state=false", "env.num_slots=3")
+    assert all(c.command[c.command.index("--set") + 1:] == sets for c in table + ablation if c.method.physics)
+    assert PRESETS["paper"].seeds == (0, 1, 2)
     assert len({c.run_dir for c in table + ablation}) == len(table) + len(ablation)
 
 
@@ -201,3 +204,23 @@ def test_presets_keep_their_cells_in_separate_default_roots(tmp_path):
         for q in PRESETS:
             if p != q:
                 assert not dirs[p] & dirs[q], (p, q)
+
+
+def test_seeds_option_picks_the_physics_cells_seeds(tmp_path, capsys):
+    """``--seeds 1``: every physics cell at seed 1 only (kinematic SUMMON keeps its one seedless s0 cell); nothing
+    is trained with --no-train, every cell is pending."""
+    from inferact.cli import main
+
+    argv = ["suite", "table1", "--preset", "smoke", "--no-train", "--no-media", "--root", str(tmp_path / "runs"),
+            "--results", str(tmp_path / "out")]
+    assert main(argv + ["--seeds", "1"]) == 0
+    out = capsys.readouterr().out
+    pending = sorted(line.split()[1] for line in out.splitlines() if line.startswith("pending: "))
+    assert pending == ["table1/inferact/sit_h0.45_s0/s1", "table1/inferact_posa/sit_h0.45_s0/s1",
+                       "table1/summon/sit_h0.45_s0/s0", "table1/summon_physics/sit_h0.45_s0/s1"]
+    assert "x seeds [1]" in out and "seeds [1])" in (tmp_path / "out" / "table1.md").read_text()
+    assert not list((tmp_path / "runs" / "table1").glob("*/*/s*"))  # no run folder made
+    for bad, fragment in (("-1", "-1 is below 0"), ("x", "'x' is not an integer"), ("", "is empty"), ("0,1,0", "given twice")):
+        assert main(argv + ["--seeds", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("error: --seeds") and fragment in err, err

@@ -2,10 +2,13 @@
 
 Run folders live under ``runs/``, which git ignores and a new machine does not have. So every cell of a suite
 that finished, or stopped at its ``--minutes`` budget, is published into
-``<results>/<motion>/<method>/s<seed>/`` (``results/table1_cpu/`` for the cpu preset), small enough to commit:
+``<results>/<motion>/<method>/s<seed>/`` (``results/table1_cpu/`` for the cpu preset, ``results/table1_paper/`` for
+paper), small enough to commit:
 
 ``record.json``         the cell's numbers and provenance: method, motion, seed, preset, its portable identity
-                        (below), the command as run, the commit of every segment, the machine, train minutes,
+                        (below), the command as run, the commit of every segment, the machine (each call's CPU and
+                        accelerator: ``device`` of the call that wrote the summary, e.g. ``gpu:NVIDIA H100 80GB HBM3
+                        (x1)``, and ``devices``, every call's), train minutes,
                         env steps, tracking score, success, contact rate, placements, non-collision, finished, date;
 ``layout.json``         the layout it ran among (per slot: object, x, y, yaw);
 ``learning_curve.csv``  tracking score and success vs env steps and training minutes (+ ``.png``), physics cells;
@@ -325,7 +328,7 @@ def _option(command, flag: str):
 def cell_record(cell, root: Path, layout: dict) -> dict:
     """``record.json`` of a cell whose run folder holds its summary (see the module docstring)."""
     from inferact.harness.table import record_from_summary
-    from inferact.runs.run_dir import segment_commits, segment_machines
+    from inferact.runs.run_dir import segment_commits, segment_devices, segment_machines
 
     run_dir, identity = cell.run_dir, cell.identity()
     summary = _read(cell.summary_path)
@@ -348,7 +351,7 @@ def cell_record(cell, root: Path, layout: dict) -> dict:
         "command": command,
         "commits": segment_commits(meta) or [c for c in (summary.get("commit"),) if c],
         "machine": {"machines": segment_machines(meta), "backend": meta.get("backend"), "threads": meta.get("threads"),
-                    "device": summary.get("device") or meta.get("device")},
+                    "device": summary.get("device") or meta.get("device"), "devices": segment_devices(meta)},
         "train_minutes": per_motion.get("train_minutes"),
         "env_steps": summary.get("env_steps"),
         "tracking_score": row.tracking_score,

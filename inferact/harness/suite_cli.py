@@ -6,8 +6,8 @@ comparison video per motion. ``ablation``: the four layout variants -> ``ablatio
 Every run is a subprocess of an existing CLI, started by an executor
 (:mod:`inferact.harness.executors`: local GPUs / CPU, or a Ray cluster); finished runs are reused, a folder holding a run
 with a different command line is refused before anything starts. Finished cells are published
-(``--publish DIR``, results/table1_cpu for the cpu preset; :mod:`inferact.harness.publish`) and restored from
-there on any machine instead of trained again; ``--no-train`` builds the tables and media from the finished and
+(``--publish DIR``, results/table1_cpu for the cpu preset, results/table1_paper for paper;
+:mod:`inferact.harness.publish`) and restored from there on any machine instead of trained again; ``--no-train`` builds the tables and media from the finished and
 published cells alone. ``media RUN_DIR`` writes one run's ``trajectory.npz``, ``recording.rrd``, ``video.mp4``
 (and a layout run's plots).
 """
@@ -15,6 +15,7 @@ published cells alone. ``media RUN_DIR`` writes one run's ``trajectory.npz``, ``
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import shutil
 import sys
@@ -233,14 +234,19 @@ def _stem(stem: str, preset: str) -> str:
     return stem + "_cpu"
 
 
+PUBLISHED = {"cpu": Path("results") / "table1_cpu", "paper": Path("results") / "table1_paper"}
+"""Where each preset's finished cells are published by default (the smoke preset's are not results)."""
+
+
 def publish_dir(args) -> Path | None:
-    """Where finished cells are published and restored from: ``--publish``, else results/table1_cpu for the cpu
-    preset (both suites: the ablation's 'full' cell reuses Table 1's 'inferact'); none otherwise or with --no-publish."""
+    """Where finished cells are published and restored from: ``--publish``, else :data:`PUBLISHED` of the preset
+    (results/table1_cpu, results/table1_paper; both suites: the ablation's 'full' cell reuses Table 1's 'inferact');
+    none for smoke or with --no-publish."""
     if args.no_publish:
         return None
     if args.publish:
         return Path(args.publish)
-    return Path("results") / "table1_cpu" if args.preset == "cpu" else None
+    return PUBLISHED.get(args.preset)
 
 
 def table_cells(cells, ran: set[str], no_train: bool, published: Path | None, root: Path) -> tuple[list, list]:
@@ -286,6 +292,17 @@ def select_methods(cells, methods: str | None):
     return [c for c in cells if c.method.name in chosen]
 
 
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """``--seeds 0,1``: distinct non-negative training seeds, in the order given (kinematic SUMMON keeps its one seedless cell)."""
+    from inferact.runs.cli_checks import parse_int_list
+
+    seeds = parse_int_list(text, "--seeds", minimum=0)
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise InferactError(f"--seeds: seed {repeated[0]} is given twice; give each seed once, e.g. --seeds 0,1")
+    return tuple(seeds)
+
+
 def cmd_suite(args) -> int:
     from inferact.harness.suites import (PROCEDURAL, SUITES, check_cell, evaluation_motions, expand_suite, get_preset,
                                          motions_source, procedural_suite, write_procedural_files)
@@ -297,6 +314,8 @@ def cmd_suite(args) -> int:
     if args.root is None:
         args.root = default_root(args.preset)
     preset = get_preset(args.preset)
+    if args.seeds is not None:  # before any folder is probed: a bad list is one line and writes nothing
+        preset = dataclasses.replace(preset, seeds=parse_seeds(args.seeds))
     program = (sys.executable, "-m", "inferact")
     root = check_output_folder(args.root, "--root")
     check_output_folder(_results_dir(args, suite), "--results")  # an unwritable output is refused before any run
@@ -473,6 +492,9 @@ def register(sub) -> None:
         t.add_argument("--motions", default=None, help="a folder of clips (.npy / .npz; its sit / lie clips run whole), or "
                                                         "'proc' for the procedural motions (default: paper -> the SAMP clips, smoke -> proc)")
         t.add_argument("--methods", default=None, help="comma-separated subset of the suite's methods, e.g. full,plain_rl")
+        t.add_argument("--seeds", default=None, metavar="S,S",
+                       help="comma-separated training seeds of the physics cells, e.g. 0,1 (default: the preset's: smoke "
+                            "and cpu 0, paper 0,1,2); kinematic SUMMON has one seedless cell either way")
         t.add_argument("--minutes", type=float, default=None,
                        help="train each physics run at most this long in this call; rerun to continue (equal budgets)")
         t.add_argument("--curve-interval", type=int, default=None,
@@ -499,7 +521,7 @@ def register(sub) -> None:
         t.add_argument("--publish", default=None, metavar="DIR",
                        help="publish every finished (or budget-stopped) cell into DIR/<motion>/<method>/s<seed>/ and "
                             "restore the cells published there instead of training them (default: results/table1_cpu "
-                            "for --preset cpu, none otherwise)")
+                            "for --preset cpu, results/table1_paper for paper, none for smoke)")
         t.add_argument("--no-publish", action="store_true", help="neither publish nor restore published cells")
         t.add_argument("--no-train", action="store_true",
                        help="train nothing: tables and media from the finished and published cells only, every other "

@@ -150,8 +150,6 @@ class LayoutConfig:
         require(self.env.layout_mode == "hold", "layout generation needs env.layout_mode=hold (the generator sets the layouts)")
         require(not self.env.anneals_termination, "env.termination_scale_start is annealed by `inferact track train` "
                 "only; layout generation keeps the termination bounds fixed (leave it at 1)")
-        require(self.ppo.checkpoint_env_state, "layout generation needs ppo.checkpoint_env_state=true (a resumed run "
-                "continues the layout window's episodes)")
         require(len(self.generator.hidden_sizes) >= 1 and len(self.frame_value.hidden_sizes) >= 1,
                 "generator.hidden_sizes and frame_value.hidden_sizes must be non-empty")
         require(self.generator.epochs >= 1 and self.frame_value.steps >= 1, "generator.epochs and frame_value.steps must be >= 1")

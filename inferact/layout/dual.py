@@ -17,7 +17,10 @@ against the new one. The first iteration of a run only starts the first window: 
 on the envs' initial, empty layouts. The generator's state (:class:`LayoutState`) is stored inside
 every controller checkpoint (one folder, one rename: ``checkpoint.save_checkpoint``'s extras), with
 the env state holding the window's layouts and in-flight episodes, so a resumed run continues the
-same window and its metrics equal an uninterrupted run's at every iteration. Checkpoints written
+same window and its metrics equal an uninterrupted run's at every iteration. With
+``ppo.checkpoint_env_state=false`` (a GPU's 8192 envs are too large to carry between machines) a resumed run
+restores everything else (controller, optimiser, normaliser, generator, frame value, baselines, priors) and
+starts a fresh window at its first iteration, the stopped window's partial returns dropped. Checkpoints written
 before that (the state was in ``layout_checkpoints/``) are refused with a one-line error.
 """
 
@@ -409,6 +412,10 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     latest = ckpt.latest_checkpoint(run_dir / "checkpoints") if resume else None
     if latest is not None:  # the checkpoint train() continues from: the same window, mid-episode envs included
         S = ckpt.load_checkpoint(latest, S, extra=CHECKPOINT_EXTRA)
+        if not ckpt.env_state_saved(latest):
+            # ppo.checkpoint_env_state=false: train() resumes on freshly reset envs, which hold none of the window's
+            # layouts; so the window is dropped (its accumulators unread) and the first iteration starts a new one
+            S = S.replace(started=jnp.zeros((), jnp.int32))
     box = {"S": S}
     names = st.names
     start = time.perf_counter()

@@ -197,6 +197,12 @@ def checkpoint_extras(path: str | Path) -> tuple[str, ...]:
     return tuple(_read_manifest(Path(path)).get("extras", {}))
 
 
+def env_state_saved(path: str | Path) -> bool:
+    """Whether the checkpoint at ``path`` holds the envs' state (``ppo.checkpoint_env_state``); a resume from one
+    that does not continues on freshly reset envs."""
+    return bool(_read_manifest(Path(path)).get("env_state_saved", True))
+
+
 def verify_checkpoint(path: str | Path) -> Path:
     """Read every byte of a checkpoint (manifest and each array) so a damaged one is refused before any env is built."""
     path = Path(path)

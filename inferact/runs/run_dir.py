@@ -323,6 +323,17 @@ def segment_machines(meta: dict) -> list[dict]:
     return list({json.dumps(s["machine"], sort_keys=True): s["machine"] for s in meta.get("segments") or [] if s.get("machine")}.values())
 
 
+def segment_devices(meta: dict) -> list[str]:
+    """Each call's accelerator (``meta.json`` segments' ``device``, e.g. ``gpu:NVIDIA H100 80GB HBM3 (x1)``), each
+    once, in order: a run continued over several lent machines may span two cards. Segments from before it was
+    recorded per call count as the top-level ``device`` (the first call's)."""
+    segments = [s for s in meta.get("segments") or [] if isinstance(s, dict)]
+    devices = [s.get("device") for s in segments]
+    if meta.get("device") and segments and not devices[0]:
+        devices[0] = meta["device"]
+    return list(dict.fromkeys(d for d in devices if d))
+
+
 def run_caption(run_dir: str | Path) -> str:
     """Where a run folder's figures come from, for their footer: each call's command (as ``inferact ...``), the
     commit(s), the device and CPU, from ``meta.json``; "" when it has none."""
@@ -334,7 +345,7 @@ def run_caption(run_dir: str | Path) -> str:
     dirty = " (dirty tree)" if any(s.get("dirty") for s in segments) else ""
     commits = ", ".join(c[:7] for c in segment_commits(meta)) or "unknown"
     cpus = ", ".join(f"{m.get('cpu_model')} {m.get('cores')} cores" for m in segment_machines(meta))
-    machine_text = ", ".join(t for t in (meta.get("device"), cpus, meta.get("backend")) if t)
+    machine_text = ", ".join(t for t in (", ".join(segment_devices(meta)) or meta.get("device"), cpus, meta.get("backend")) if t)
     return f"{' ; '.join(commands)}\ncommit {commits}{dirty} - {machine_text}"
 
 
@@ -372,7 +383,8 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
     (first run and each resume) appends to ``segments`` one ``{start, end, command, commit,
     dirty, status, pid, host}`` (plus ``node`` and ``worker_pid`` under the Ray executor: where the
     segment ran, and the process whose death a retry recovers from). The top-level ``status`` and ``end_time`` follow the latest segment.
-    ``device`` defaults to JAX's first device (importing JAX); runs that never use JAX
+    ``device`` (top-level: the first call's; per segment: each call's, as a continued run may move between
+    cards) defaults to JAX's first device (importing JAX); runs that never use JAX
     (kinematic previews) say so instead of paying for the import. ``extra`` fields (e.g. the
     physics backend) are recorded top-level as given. Call it holding :func:`run_folder_lock`.
     """
@@ -380,8 +392,10 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
     command = list(sys.argv if argv is None else argv)
     git = git_state()
     meta = read_meta(run_dir)
+    device = device_string() if device is None else device
     segment = {"start": _now(), "end": None, "command": command, "commit": git["commit"], "dirty": git["dirty"],
-               "status": "running", "pid": os.getpid(), "host": socket.gethostname(), "machine": machine()}
+               "status": "running", "pid": os.getpid(), "host": socket.gethostname(), "machine": machine(),
+               "device": device}
     for key, env in (("node", NODE_ENV), ("worker_pid", WORKER_PID_ENV)):
         if os.environ.get(env):
             segment[key] = int(os.environ[env]) if key == "worker_pid" else os.environ[env]
@@ -392,7 +406,7 @@ def begin_segment(run_dir: str | Path, argv: Sequence[str] | None = None, device
             "python": platform.python_version(),
             "platform": platform.platform(),
             "packages": package_versions(),
-            "device": device_string() if device is None else device,
+            "device": device,
             "start_time": segment["start"],
             "end_time": None,
             "status": RunStatus.RUNNING.value,
