@@ -9,3 +9,12 @@ unset MUJOCO_GL; export PYTHONUNBUFFERED=1
 export XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_triton_gemm_any=true"
 # The machine is bare each call: the compile cache travels as $OUT/jax_cache.tgz (see gpu_track.sh)
 export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
+# The files travel beside the .git of the session's first call, whose HEAD is stale: .carry/source ("COMMIT TREE",
+# written here by `scripts/gpu_source.sh`) names the commit, believed only when the tree of the files that travelled
+# (tracked and untracked-not-ignored, what `git add -A` sees) is that commit's tree
+if [ -f .carry/source ]; then
+  read -r SOURCE_COMMIT SOURCE_TREE < .carry/source
+  HAVE_TREE=$(GIT_INDEX_FILE=/tmp/source_index git add -A -- . ':!.whl' ':!.data' ':!.carry' 2>/dev/null && GIT_INDEX_FILE=/tmp/source_index git write-tree 2>/dev/null)
+  if [ "$HAVE_TREE" = "$SOURCE_TREE" ]; then export INFERACT_SOURCE_COMMIT=$SOURCE_COMMIT; echo "source: commit $SOURCE_COMMIT (tree verified)"
+  else echo "source: the files are not commit $SOURCE_COMMIT's tree ($HAVE_TREE, want $SOURCE_TREE): runs record the stale .git"; fi
+fi

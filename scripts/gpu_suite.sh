@@ -40,7 +40,7 @@ left() { echo $(( DEADLINE_S - (SECONDS - T0) )); }
 say() { echo "[gpu_suite +$(( SECONDS - T0 ))s] $*" | tee -a "$LOG"; }
 nowarp() { grep --line-buffered -v -i warp; }
 
-{ nvidia-smi -L 2>/dev/null || echo "no nvidia-smi"; echo "commit $(git rev-parse HEAD 2>/dev/null)$(git diff --quiet HEAD 2>/dev/null || echo ' (dirty tree)')"
+{ nvidia-smi -L 2>/dev/null || echo "no nvidia-smi"; echo "commit ${INFERACT_SOURCE_COMMIT:-$(git rev-parse HEAD 2>/dev/null) (the .git beside the files: may be stale)}"
   python3 -c "import jax, flax, optax, mujoco, numpy; from mujoco import mjx
 print('jax', jax.__version__, 'flax', flax.__version__, 'optax', optax.__version__, 'mujoco', mujoco.__version__, 'numpy', numpy.__version__)
 print(jax.devices())"; } 2>&1 | nowarp | tee -a "$LOG"
