@@ -14,7 +14,7 @@ export JAX_COMPILATION_CACHE_DIR=${JAX_COMPILATION_CACHE_DIR:-/tmp/jax_cache}
 # (tracked and untracked-not-ignored, what `git add -A` sees) is that commit's tree
 if [ -f .carry/source ]; then
   read -r SOURCE_COMMIT SOURCE_TREE < .carry/source
-  HAVE_TREE=$(git config --global --add safe.directory "$PWD" 2>/dev/null; GIT_INDEX_FILE=/tmp/source_index git add -A -- . ':!.whl' ':!.data' ':!.carry' 2>/tmp/source_git.err && GIT_INDEX_FILE=/tmp/source_index git write-tree 2>>/tmp/source_git.err)
+  HAVE_TREE=$(git config --global --add safe.directory "$PWD" 2>/dev/null; GIT_INDEX_FILE=/tmp/source_index git add -A . 2>/tmp/source_git.err && GIT_INDEX_FILE=/tmp/source_index git write-tree 2>>/tmp/source_git.err)
   [ -n "$HAVE_TREE" ] || echo "source: git said: $(tail -n 3 /tmp/source_git.err)"
   if [ "$HAVE_TREE" = "$SOURCE_TREE" ]; then export INFERACT_SOURCE_COMMIT=$SOURCE_COMMIT; echo "source: commit $SOURCE_COMMIT (tree verified)"
   else echo "source: the files are not commit $SOURCE_COMMIT's tree ($HAVE_TREE, want $SOURCE_TREE): runs record the stale .git"; fi
