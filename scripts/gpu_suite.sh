@@ -13,7 +13,7 @@
 # table (table1.md or ablation_curves.csv) is printed into run.log. On a fresh machine the run folders and the
 # compile cache come from .carry/suite_runs.tgz and .carry/jax_cache.tgz (the last call's $OUT files); a machine
 # still warm from the last call keeps its own, newer ones. The paper preset's cells checkpoint without the envs' state (suites.py _PAPER_SET), so a continued layout
-# cell starts a fresh layout window; a cell stopped by `timeout` rather than its --minutes loses the iterations
+# cell continues its layout window on freshly reset envs; a cell stopped by `timeout` rather than its --minutes loses the iterations
 # since its last checkpoint (every 50 at the paper preset).
 # --minutes is each cell's training time in this call (compile, warm start and in-training curve points included),
 # cells running one after another on the one GPU: the time left after the setup, minus RESERVE_S (suite start and

@@ -176,11 +176,12 @@ def test_checkpoint_without_the_generator_state_is_refused(run_dir, tmp_path, ca
 
 
 @pytest.mark.slow
-def test_a_run_without_env_state_resumes_with_a_fresh_window(tmp_path, monkeypatch):
+def test_a_run_without_env_state_resumes_its_window_on_reset_envs(tmp_path, monkeypatch):
     """``ppo.checkpoint_env_state=false`` (the paper preset: a GPU's envs are too large to carry between machines):
     a run stopped just after its iteration-3 checkpoint, whose window was then under way, resumes with everything
-    but the envs (the generator, its optimiser and baselines as saved), drops that window and starts a new one at
-    its first iteration, and finishes with every record once."""
+    but the envs (the generator, its optimiser and baselines as saved), leaves its first iteration's rollout out,
+    puts that window's layouts back into the reset envs, closes the window after its hold_steps of kept steps, and
+    finishes with every record once."""
     import shutil
 
     import jax
@@ -207,18 +208,24 @@ def test_a_run_without_env_state_resumes_with_a_fresh_window(tmp_path, monkeypat
     assert not ckpt.env_state_saved(saved)
     assert not [e for e in json.loads((saved / "manifest.json").read_text())["leaves"] if e["key"].startswith(".env_state")]
 
-    starts = []  # the LayoutState each start_window of the resumed run is given
+    restored, starts = [], []  # the LayoutState each restore_window / start_window of the resumed run is given
     init = dual.DualLoop.__init__
 
     def spying_init(self, *a, **k):
         init(self, *a, **k)
-        start = self.start_window
+        restore, start = self.restore_window, self.start_window
 
-        def spy(S):
+        def spy_restore(S):
+            restored.append(jax.device_get(S))
+            S, fresh = restore(S)
+            restored.append(jax.device_get(fresh))
+            return S, fresh
+
+        def spy_start(S):
             starts.append(jax.device_get(S))
             return start(S)
 
-        self.start_window = spy
+        self.restore_window, self.start_window = spy_restore, spy_start
 
     monkeypatch.setattr(dual.DualLoop, "__init__", spying_init)
     assert main(args) == 0
@@ -226,18 +233,22 @@ def test_a_run_without_env_state_resumes_with_a_fresh_window(tmp_path, monkeypat
     assert [s["status"] for s in segments] == ["interrupted", "finished"]
     assert all(s["device"].startswith("cpu:") for s in segments)  # each call names what it computed on
     assert json.loads((out / "summary.json").read_text())["finished"]
-    stored = ckpt.load_checkpoint(saved, starts[0], extra=dual.CHECKPOINT_EXTRA)
+    assert len(restored) == 2, "the resumed run restores its window once, at its first iteration"
+    given, fresh = restored
+    stored = ckpt.load_checkpoint(saved, given, extra=dual.CHECKPOINT_EXTRA)
     assert int(stored.started) == 1 and int(stored.window_steps) == 0  # saved mid-window: the window had just begun
-    for field in ("gen_params", "gen_opt", "baseline", "baseline_set", "rng"):  # only a window's end changes these
-        a, b = jax.tree_util.tree_leaves(getattr(stored, field)), jax.tree_util.tree_leaves(getattr(starts[0], field))
+    for field in ("gen_params", "gen_opt", "baseline", "baseline_set", "rng", "window_ids", "window_u", "window_bin"):
+        a, b = jax.tree_util.tree_leaves(getattr(stored, field)), jax.tree_util.tree_leaves(getattr(given, field))
         assert all(np.array_equal(jax.random.key_data(x) if jax.dtypes.issubdtype(x.dtype, jax.dtypes.prng_key) else x,
                                   jax.random.key_data(y) if jax.dtypes.issubdtype(y.dtype, jax.dtypes.prng_key) else y)
                    for x, y in zip(a, b)), field
-    assert int(starts[0].started) == 0  # the window in flight at the checkpoint was dropped, a new one starts
+    assert int(given.window_steps) == 0, "the first resumed iteration's rollout (envs without the layouts) is left out"
+    assert np.array_equal(np.asarray(fresh.info["layout_ids"]), np.asarray(stored.window_ids))  # the window's objects
     rows = records(out / "metrics.jsonl")
     train = [int(r["iteration"]) for r in rows if r["kind"] == "train"]
     assert train == [1, 2, 3, 4, 5, 6]  # none doubled, none lost
-    # windows: 8 control steps = 2 iterations of 4; the first segment's at 3, then the fresh window of 4-6
+    # windows: 8 control steps = 2 iterations of 4; the first segment's at 3, then the same window, restored at 4,
+    # closes at 6 after iterations 5 and 6
     assert [r["iteration"] for r in rows if r["kind"] == "window"] == [3, 6]
     assert [r["iteration"] for r in rows if r["kind"] == "eval"] == [3, 6]
-    assert len(starts) == 2  # iteration 4 (the fresh window) and 6 (after its end)
+    assert len(starts) == 1  # only after the restored window's end (iteration 6)

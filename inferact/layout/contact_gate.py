@@ -66,6 +66,11 @@ def _close(acc: ReturnAccumulator, ended: jax.Array, discount: float, use_gate: 
     )
 
 
+def close_episodes(acc: ReturnAccumulator, discount: float, use_gate: bool) -> ReturnAccumulator:
+    """End every env's open episode here (counted like an auto-reset's): the envs are about to be reset."""
+    return _close(acc, jnp.ones_like(acc.seg_steps, bool), discount, use_gate)
+
+
 def accumulate(acc: ReturnAccumulator, reward, done, contact, counted, discount: float, use_gate: bool) -> ReturnAccumulator:
     """Add (T, B) steps: ``reward``, ``done`` (episode ended after the step), ``contact`` (c_t), ``counted``
     (the step belongs to the window's clip)."""

@@ -19,8 +19,9 @@ every controller checkpoint (one folder, one rename: ``checkpoint.save_checkpoin
 the env state holding the window's layouts and in-flight episodes, so a resumed run continues the
 same window and its metrics equal an uninterrupted run's at every iteration. With
 ``ppo.checkpoint_env_state=false`` (a GPU's 8192 envs are too large to carry between machines) a resumed run
-restores everything else (controller, optimiser, normaliser, generator, frame value, baselines, priors) and
-starts a fresh window at its first iteration, the stopped window's partial returns dropped. Checkpoints written
+restores everything else (controller, optimiser, normaliser, generator, frame value, baselines, priors), leaves
+its first iteration's rollout (on envs without the window's layouts) out, and then puts the window's layouts back
+into freshly reset envs: the window goes on from what it had gathered (``DualLoop.restore_window``). Checkpoints written
 before that (the state was in ``layout_checkpoints/``) are refused with a one-line error.
 """
 
@@ -255,20 +256,33 @@ class DualLoop:
             reward_sum = S.reward_sum + jnp.sum(ex["reward"] * counted, axis=0)
             return S.replace(acc=acc, targets=targets, reward_sum=reward_sum, window_steps=S.window_steps + ex["reward"].shape[0])
 
+        def reset_envs(k_reset, k_time, ids, u):
+            """Every env reset at a random frame of its clip (frame 0 without RSI) with layout (ids, u): (envs, bins)."""
+            q = gen.realise(u, env_motion, centre, half)
+            times = jax.random.uniform(k_time, (B,)) * durations[env_motion] if rsi else jnp.zeros((B,))
+            bins = jnp.clip(jnp.floor(times / jnp.maximum(durations[env_motion], 1e-6) * K), 0, K - 1).astype(jnp.int32)
+            return jax.vmap(env.reset_to)(jax.random.split(k_reset, B), env_motion, times, ids, q), bins
+
         def start_window(S: LayoutState):
             rng, k_gen, k_reset, k_time = jax.random.split(S.rng, 4)
             ids, u, logp = gen.sample(S.gen_params, k_gen, env_motion, shape, gcfg)
             mask = (jnp.arange(L)[None, :] < S.active_slots[env_motion][:, None]).astype(jnp.float32)
             ids = jnp.where(mask > 0, ids, -1)
-            q = gen.realise(u, env_motion, centre, half)
-            times = jax.random.uniform(k_time, (B,)) * durations[env_motion] if rsi else jnp.zeros((B,))
-            bins = jnp.clip(jnp.floor(times / jnp.maximum(durations[env_motion], 1e-6) * K), 0, K - 1).astype(jnp.int32)
-            fresh = jax.vmap(env.reset_to)(jax.random.split(k_reset, B), env_motion, times, ids, q)
+            fresh, bins = reset_envs(k_reset, k_time, ids, u)
             # keep the envs' own rng stream and step counters' dtypes: only the episode and layout change
             S = S.replace(rng=rng, window_motion=env_motion, window_ids=ids, window_u=u, window_logp=logp,
                           window_mask=mask, window_bin=bins, acc=cg.empty_accumulator(B), reward_sum=jnp.zeros((B,)),
                           window_steps=jnp.zeros((), jnp.int32), started=jnp.ones((), jnp.int32))
             return S, fresh
+
+        def restore_window(S: LayoutState):
+            """A run resumed from a checkpoint without the envs' state: the window's layouts put back into freshly
+            reset envs, its episodes in flight at the checkpoint ended there (counted as an auto-reset's), so the
+            window keeps what it had gathered and closes after its ``hold_steps`` as if never stopped. Its start-time
+            bins stay those drawn at its start (the baseline's groups)."""
+            rng, k_reset, k_time = jax.random.split(S.rng, 3)
+            fresh, _ = reset_envs(k_reset, k_time, S.window_ids, S.window_u)
+            return S.replace(rng=rng, acc=cg.close_episodes(S.acc, gamma, variant.use_contact_gate)), fresh
 
         def finish_window(S: LayoutState):
             r_track, acc = cg.window_returns(S.acc, gamma, variant.use_contact_gate)
@@ -308,6 +322,7 @@ class DualLoop:
 
         self.absorb = jax.jit(absorb)
         self.start_window = jax.jit(start_window)
+        self.restore_window = jax.jit(restore_window)
         self.finish_window = jax.jit(finish_window)
 
     def init_state(self) -> LayoutState:
@@ -412,11 +427,9 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     latest = ckpt.latest_checkpoint(run_dir / "checkpoints") if resume else None
     if latest is not None:  # the checkpoint train() continues from: the same window, mid-episode envs included
         S = ckpt.load_checkpoint(latest, S, extra=CHECKPOINT_EXTRA)
-        if not ckpt.env_state_saved(latest):
-            # ppo.checkpoint_env_state=false: train() resumes on freshly reset envs, which hold none of the window's
-            # layouts; so the window is dropped (its accumulators unread) and the first iteration starts a new one
-            S = S.replace(started=jnp.zeros((), jnp.int32))
-    box = {"S": S}
+    # ppo.checkpoint_env_state=false: train() resumes on freshly reset envs that hold none of the window's layouts;
+    # the first resumed iteration's rollout is left out of the window and its envs get the window's layouts back
+    box = {"S": S, "restore": latest is not None and not ckpt.env_state_saved(latest) and bool(int(S.started))}
     names = st.names
     start = time.perf_counter()
     bar = tqdm(total=cfg.ppo.num_iterations, desc=f"layout:{cfg.variant}", unit="it", disable=not progress, dynamic_ncols=True)
@@ -430,7 +443,12 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
         S = box["S"]
         step = int(ts.step)
         t0 = time.perf_counter()
-        if int(S.started):
+        if box.pop("restore", False):
+            S, fresh = loop.restore_window(S)
+            zeros = jnp.zeros_like(ts.episode.episode_return)
+            ts = ts.replace(env_state=fresh, episode=ts.episode.replace(episode_return=zeros, length=jnp.zeros_like(zeros)))
+            timed("restore_window", t0, (S, ts), step)
+        elif int(S.started):
             S = loop.absorb(S, extras)
             timed("absorb", t0, S, step)
         if step % cfg.frame_value_interval == 0:
