@@ -382,9 +382,10 @@ def write_eval_curve(evals: list[dict], out_dir: Path, caption: str = "") -> Pat
         fig, axes = plt.subplots(2, 2, figsize=(9, 6.4))
         for name in dict.fromkeys(c["motion"] for r in evals for c in r["clips"]):
             mine = [(r, c) for r in evals for c in r["clips"] if c["motion"] == name]
+            style = {"label": name, "marker": "o" if len(mine) < 4 else None, "markersize": 4}  # a lone point is visible
             for row, xs in ((0, [r["env_steps"] / 1e6 for r, _ in mine]), (1, [r["train_seconds"] / 60 for r, _ in mine])):
-                axes[row, 0].plot(xs, [c["tracking_score"] for _, c in mine], label=name)
-                axes[row, 1].plot(xs, [c["success_rate"] for _, c in mine], label=name)
+                axes[row, 0].plot(xs, [c["tracking_score"] for _, c in mine], **style)
+                axes[row, 1].plot(xs, [c["success_rate"] for _, c in mine], **style)
         for row, xlabel in ((0, "env steps (M)"), (1, "training minutes (wall)")):
             for a, t in zip(axes[row], ("tracking score", "success rate")):
                 a.set_xlabel(xlabel), a.set_ylabel(t), a.set_ylim(0, 1.02), a.grid(alpha=0.3)
