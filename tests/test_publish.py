@@ -454,3 +454,15 @@ def test_a_changed_default_is_another_configuration(trained, tmp_path):
     changed = json.loads(json.dumps(config))
     changed["ppo"]["max_train_seconds"], changed["motions"] = 60.0, ["/elsewhere/armchair.npy"]
     assert publish.config_digest(changed) == publish.config_digest(config)
+
+
+def test_a_field_added_later_keeps_old_records_digest_only_at_its_old_value():
+    """generator.normalize_advantages came after cells were published: a config holding its old behaviour (True)
+    digests like a record written before the field existed, the other value does not."""
+    from inferact.harness.publish import config_digest
+
+    old = {"motions": ["armchair"], "generator": {"entropy_coef": 0.05}}
+    same = {"motions": ["armchair"], "generator": {"entropy_coef": 0.05, "normalize_advantages": True}}
+    other = {"motions": ["armchair"], "generator": {"entropy_coef": 0.05, "normalize_advantages": False}}
+    assert config_digest(same) == config_digest(old)
+    assert config_digest(other) != config_digest(old)

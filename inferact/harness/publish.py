@@ -145,11 +145,15 @@ def cell_portable(cell, root: Path | None = None) -> dict:
 DERIVED_CONFIG_KEYS = (("ppo", "max_train_seconds"), ("ppo", "network", "action_bias_init"), ("env", "threads"))
 """Config fields that do not define the run: the wall-time budget, the pose bias the setup derives from the clips,
 the native backend's thread count (the machine's cores)."""
+LEGACY_DEFAULT_KEYS = {("generator", "normalize_advantages"): True}
+"""Config fields added after records were published, left out of the digest while they hold the value every run had
+before they existed (as the solver is while it is Newton), so adding them changed no record's digest."""
 _CONFIGS: dict[tuple, dict] = {}
 
 
 def config_digest(config: dict) -> str:
-    """sha256 of a run's config without :data:`DERIVED_CONFIG_KEYS`, motion paths as file stems and the layout file
+    """sha256 of a run's config without :data:`DERIVED_CONFIG_KEYS` (nor :data:`LEGACY_DEFAULT_KEYS` at their old
+    values), motion paths as file stems and the layout file
     (a SUMMON run folder's path) and the recorded run kind left out, the physics in the flat form of runs from before
     ``env.physics`` (:func:`inferact.sim.config.flat_physics`), so moving them changed no record's digest."""
     import hashlib
@@ -160,11 +164,11 @@ def config_digest(config: dict) -> str:
     d = json.loads(json.dumps(without_kind(config)))
     if isinstance(d.get("env"), dict):
         d["env"] = flat_physics(d["env"])
-    for keys in DERIVED_CONFIG_KEYS:
+    for keys in (*DERIVED_CONFIG_KEYS, *LEGACY_DEFAULT_KEYS):
         node = d
         for k in keys[:-1]:
             node = node.get(k) if isinstance(node, dict) else None
-        if isinstance(node, dict):
+        if isinstance(node, dict) and (keys not in LEGACY_DEFAULT_KEYS or node.get(keys[-1]) == LEGACY_DEFAULT_KEYS[keys]):
             node.pop(keys[-1], None)
     d["motions"] = [Path(str(m)).stem for m in d.get("motions") or []]
     if isinstance(d.get("layout"), str) and d["layout"] not in ("auto", "none"):

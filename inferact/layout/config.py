@@ -48,7 +48,7 @@ class GeneratorConfig:
     """Divide each window's advantages by their std (PPO's usual unit-std advantages). False: advantages in the
     return's own units, so the categorical's preference follows how much better an object is rather than only
     whether it is better: with the entropy bonus its fixed point is p_i ~ exp(dR_i / entropy_coef), dR_i the
-    object's mean return over the others' (paper/protocol.md row 18)."""
+    object's mean return over the others' (paper/protocol.md row 18: measured on armchair, not adopted)."""
     baseline_rate: float = 0.1
     """Advantage = return - b, with b a running mean per motion (and start-time bin) updated b += rate * (mean return - b)."""
     baseline_bins: int = 1
@@ -170,18 +170,14 @@ CPU_HOLD_STEPS = 128
 CPU_BASELINE_BINS = 8
 """Start-time bins of the generator's baseline at the cpu preset (see GeneratorConfig.baseline_bins)."""
 CPU_ENTROPY_COEF = 0.05
-"""Entropy bonus of the generator's object categorical at the cpu preset (default 0.01), on advantages in
-return units (:data:`CPU_NORMALIZE_ADVANTAGES`): the categorical's fixed point is p_i ~ exp(dR_i / coef), so an
-object whose mean return leads by 0.05 (a twentieth of a perfect window) gets e = 2.7x the probability, one that
-leads by 0.15 about 20x (paper/protocol.md rows 17-18). With unit-std advantages (code before row 18) 0.01
-collapsed onto coffee_table (7253be7), 0.2 stayed near uniform (c39f8e2), 0.05 settled on sofa_three_seat at
-p = 1.00 by minute 23 (ad540d5), on which no controller stood up."""
-CPU_NORMALIZE_ADVANTAGES = False
-"""Generator advantages at the cpu preset are in return units (``generator.normalize_advantages``): with unit-std
-advantages any consistent lead, however small against the noise, drove the categorical to p = 1.00 (the armchair
-cell, ad540d5: sofa_three_seat while every seat's episodes still ended at the stand-up); in return units a
-noise-level lead keeps the seats sharing the samples until one object's return is clearly higher
-(scripts/generator_bandit.py; paper/protocol.md row 18)."""
+"""Entropy bonus of the generator's object categorical at the cpu preset (default 0.01). With 256 envs a
+window holds ~8 samples per object and advantages are normalised to unit std; the categorical's fixed point is
+p_i ~ exp(A_i / coef). At 0.01 it collapsed (p 0.05 -> 0.99 in 80 windows, armchair cell at 7253be7) onto the
+object whose placement had converged first, before the others' placements or the controller could tell seats
+apart; at 0.2 it stayed near uniform (top p <= 0.08, entropy 3.39 of 3.47 after 16 min, c39f8e2): the objects'
+advantages differ by ~0.1-0.2 std this early. 0.05 turns a 0.14-std lead into ~16x the probability of the
+rest (paper/protocol.md row 17). Advantages in return units instead (``generator.normalize_advantages=false``,
+row 18) kept the categorical spread but tracked worse on the armchair cell, so the preset keeps unit-std ones."""
 CPU_CURVE_INTERVAL = 150
 """Iterations between ablation-curve points at the cpu preset (1.2M env steps; ~10 points in an hour-long cell)."""
 
@@ -197,8 +193,7 @@ PRESET_LOOP = {
     # 256 envs and an hour give ~30 windows of 512 steps (one generator update each) against the paper's
     # thousands of envs, too few for the categorical to leave uniform (paper/protocol.md)
     "cpu": {"env": CPU_ENV, "hold_steps": CPU_HOLD_STEPS, "curve_interval": CPU_CURVE_INTERVAL,
-            "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF,
-                          "normalize_advantages": CPU_NORMALIZE_ADVANTAGES}},
+            "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF}},
     "paper": {},
 }
 
