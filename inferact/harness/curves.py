@@ -101,8 +101,9 @@ TITLE_CHARS = 64
 """Characters per title line: longer titles wrap instead of running off both sides of the figure."""
 
 
-def curves_figure(curves: dict[str, tuple[str, list[dict]]], title: str = "Ablation"):
-    """The matplotlib figure of ``curves``: a line (mean) and band (min-max) per variant, integer iteration ticks."""
+def curves_figure(curves: dict[str, tuple[str, list[dict]]], title: str = "Ablation", caption: str = ""):
+    """The matplotlib figure of ``curves``: a line (mean) and band (min-max) per variant, integer iteration ticks;
+    ``caption`` (where the runs come from: :func:`cells_caption`) in small type below."""
     import textwrap
 
     import matplotlib
@@ -126,12 +127,31 @@ def curves_figure(curves: dict[str, tuple[str, list[dict]]], title: str = "Ablat
     ax.set_title("\n".join(textwrap.wrap(f"{title}: mean, shaded min-max over runs", TITLE_CHARS)), fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=9)
-    fig.tight_layout()
+    lines = [w for line in caption.splitlines() for w in textwrap.wrap(line, 120)] if caption else []
+    fig.tight_layout(rect=(0, 0.025 * len(lines), 1, 1))
+    if lines:
+        fig.text(0.01, 0.005, "\n".join(lines), fontsize=5.5, family="monospace", va="bottom")
     return fig
 
 
+def cells_caption(command: str, cells) -> str:
+    """The command that drew the figure, then per run folder with a meta.json: its cell, commit(s) and machine."""
+    from inferact.runs.run_dir import read_meta, segment_commits, segment_devices, segment_machines
+
+    rows = [command]
+    for cell in cells:
+        meta = read_meta(cell.run_dir) if cell.run_dir.is_dir() else None
+        if not meta:
+            continue
+        cpus = ", ".join(f"{m.get('cpu_model')} {m.get('cores')} cores" for m in segment_machines(meta))
+        where = ", ".join(t for t in (", ".join(segment_devices(meta)), cpus, meta.get("backend")) if t)
+        rows.append(f"{cell.method.name}/{cell.motion.name}/s{cell.seed}: commit "
+                    f"{', '.join(c[:7] for c in segment_commits(meta)) or 'unknown'} - {where}")
+    return "\n".join(rows)
+
+
 def write_curves(curves: dict[str, tuple[str, list[dict]]], out_dir: str | Path, title: str = "Ablation",
-                 stem: str = "ablation_curves") -> list[Path]:
+                 stem: str = "ablation_curves", caption: str = "") -> list[Path]:
     """Write ``<stem>.csv`` and ``<stem>.png`` (:func:`curves_figure`); returns their paths."""
     if not any(points for _, points in curves.values()):
         raise InferactError("no layout run has a curve point (an 'eval' record) yet; run the ablation suite first (make ablation-curves)")
@@ -139,7 +159,7 @@ def write_curves(curves: dict[str, tuple[str, list[dict]]], out_dir: str | Path,
     out.mkdir(parents=True, exist_ok=True)
     csv_path, png_path = out / f"{stem}.csv", out / f"{stem}.png"
     atomic_write_text(csv_path, format_csv(curves))
-    fig = curves_figure(curves, title)
+    fig = curves_figure(curves, title, caption)
     import matplotlib.pyplot as plt
 
     atomic_savefig(fig, png_path, dpi=120)

@@ -395,7 +395,7 @@ def cmd_suite(args) -> int:
                 outputs += write_table(records, rows[:1] + [SUMMON_CAPSULES] + rows[1:], results, title=title,
                                        stem=_stem(stem, preset.name), failed=missing, pending=waiting)
     else:
-        from inferact.harness.curves import variant_curves, write_curves
+        from inferact.harness.curves import cells_caption, variant_curves, write_curves
 
         lost = [c for c in cells if not c.summary_path.is_file() and c not in pending]
         for cell in lost:
@@ -404,8 +404,10 @@ def cmd_suite(args) -> int:
             print(f"pending: {cell.name} (neither run nor published; its variant's label says so)")
         curves = variant_curves(cells, lost, pending)
         if any(points for _, points in curves.values()) or not pending:
+            drawn = [c for c in cells if c not in pending and c not in lost]
             outputs += write_curves(curves, results, title=f"Ablation ({preset.name}, {what})",
-                                    stem=_stem("ablation_curves", preset.name))
+                                    stem=_stem("ablation_curves", preset.name),
+                                    caption=cells_caption("inferact " + " ".join(sys.argv[1:]), drawn))
         else:
             print("no curve yet: every layout run of the ablation is pending (nothing published); no figure written")
     elapsed = time.perf_counter() - started
