@@ -136,17 +136,13 @@ def curves_figure(curves: dict[str, tuple[str, list[dict]]], title: str = "Ablat
 
 def cells_caption(command: str, cells) -> str:
     """The command that drew the figure, then per run folder with a meta.json: its cell, commit(s) and machine."""
-    from inferact.runs.run_dir import read_meta, segment_commits, segment_devices, segment_machines
+    from inferact.runs.run_dir import provenance_line, read_meta
 
     rows = [command]
     for cell in cells:
         meta = read_meta(cell.run_dir) if cell.run_dir.is_dir() else None
-        if not meta:
-            continue
-        cpus = ", ".join(f"{m.get('cpu_model')} {m.get('cores')} cores" for m in segment_machines(meta))
-        where = ", ".join(t for t in (", ".join(segment_devices(meta)), cpus, meta.get("backend")) if t)
-        rows.append(f"{cell.method.name}/{cell.motion.name}/s{cell.seed}: commit "
-                    f"{', '.join(c[:7] for c in segment_commits(meta)) or 'unknown'} - {where}")
+        if meta:
+            rows.append(f"{cell.method.name}/{cell.motion.name}/s{cell.seed}: {provenance_line(meta)}")
     return "\n".join(rows)
 
 

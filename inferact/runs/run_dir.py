@@ -341,6 +341,16 @@ def segment_devices(meta: dict) -> list[str]:
     return list(dict.fromkeys(d for d in devices if d))
 
 
+def provenance_line(meta: dict) -> str:
+    """'commit abc1234 (dirty tree) - device, CPU, backend' of a run's ``meta.json`` (every call's)."""
+    segments = [s for s in meta.get("segments") or [] if isinstance(s, dict)]
+    dirty = " (dirty tree)" if any(s.get("dirty") for s in segments) else ""
+    commits = ", ".join(c[:7] for c in segment_commits(meta)) or "unknown"
+    cpus = ", ".join(f"{m.get('cpu_model')} {m.get('cores')} cores" for m in segment_machines(meta))
+    machine_text = ", ".join(t for t in (", ".join(segment_devices(meta)) or meta.get("device"), cpus, meta.get("backend")) if t)
+    return f"commit {commits}{dirty} - {machine_text}"
+
+
 def run_caption(run_dir: str | Path) -> str:
     """Where a run folder's figures come from, for their footer: each call's command (as ``inferact ...``), the
     commit(s), the device and CPU, from ``meta.json``; "" when it has none."""
@@ -349,11 +359,7 @@ def run_caption(run_dir: str | Path) -> str:
     if not segments:
         return ""
     commands = dict.fromkeys(" ".join(["inferact", *map(str, s["command"][1:])]) for s in segments if s.get("command"))
-    dirty = " (dirty tree)" if any(s.get("dirty") for s in segments) else ""
-    commits = ", ".join(c[:7] for c in segment_commits(meta)) or "unknown"
-    cpus = ", ".join(f"{m.get('cpu_model')} {m.get('cores')} cores" for m in segment_machines(meta))
-    machine_text = ", ".join(t for t in (", ".join(segment_devices(meta)) or meta.get("device"), cpus, meta.get("backend")) if t)
-    return f"{' ; '.join(commands)}\ncommit {commits}{dirty} - {machine_text}"
+    return f"{' ; '.join(commands)}\n{provenance_line(meta)}"
 
 
 def read_status(run_dir: str | Path, meta: dict | None = None) -> RunStatus | None:
