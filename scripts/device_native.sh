@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# One device call that uses the lent machine's host CPUs, not its GPU: cpu-preset tracker runs on the native
+# MuJoCo backend with JAX on the CPU (the same code path as the 2-core CPU cells), several side by side, each
+# pinned to its own share of the cores. For diagnoses that would take the 2-core machine an hour per run.
+# Usage on the device, from the repo root holding .whl/ and the inputs:
+#   DEADLINE_S=540 bash scripts/device_native.sh NAME "TRACK TRAIN ARGS" [NAME "ARGS" ...]
+# e.g. bash scripts/device_native.sh sofa "--motion .data/motions/armchair.npy --crop auto --layout L.json"
+# Each run trains with `inferact track train ARGS --preset cpu --seed 0 --out /tmp/native/NAME` for as long as the
+# deadline allows (less EVAL_RESERVE_S), then `track eval`. Back in $OUT: run.log, NAME.tgz (the run folder),
+# NAME_eval.json. Knobs: SET (--set overrides for every run; ARGS must hold no --set of its own, since the last --set
+# of a command line wins), SEED (0), EVAL_RESERVE_S (120), EVAL_ROLLOUTS (16).
+set -uo pipefail
+T0=$SECONDS
+DEADLINE_S=${DEADLINE_S:-540}
+EVAL_RESERVE_S=${EVAL_RESERVE_S:-120}
+LOG=$OUT/run.log
+source scripts/gpu_env.sh || exit 1
+export JAX_PLATFORMS=cpu  # the CPU path: native physics through host callbacks, PPO in XLA on the CPU
+say() { echo "[device_native +$(( SECONDS - T0 ))s] $*" | tee -a "$LOG"; }
+nowarp() { grep --line-buffered -v -i warp; }
+
+NAMES=(); ARGS=()
+while [ $# -ge 2 ]; do NAMES+=("$1"); ARGS+=("$2"); shift 2; done
+[ ${#NAMES[@]} -ge 1 ] || { echo "usage: device_native.sh NAME \"ARGS\" [NAME \"ARGS\" ...]"; exit 2; }
+CORES=$(nproc); SHARE=$(( CORES / ${#NAMES[@]} ))
+{ lscpu | grep -E "Model name|^CPU\(s\)"; echo "commit ${INFERACT_SOURCE_COMMIT:-$(git rev-parse HEAD)}"
+  python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"; } 2>&1 | nowarp | tee -a "$LOG"
+MINUTES=$(python3 -c "print(round(max(0.5, ($DEADLINE_S - $EVAL_RESERVE_S - $(( SECONDS - T0 ))) / 60 - 1.5), 2))")
+say "${#NAMES[@]} runs x $SHARE cores, $MINUTES training minutes each"
+
+PIDS=()
+for i in "${!NAMES[@]}"; do
+  first=$(( i * SHARE )); last=$(( first + SHARE - 1 ))
+  # ARGS is split on purpose: it is one command line's worth of track-train flags
+  # shellcheck disable=SC2086
+  ( taskset -c "$first-$last" timeout $(( DEADLINE_S - EVAL_RESERVE_S )) python3 -m inferact track train ${ARGS[$i]} \
+      --preset cpu --seed "${SEED:-0}" --out "/tmp/native/${NAMES[$i]}" --minutes "$MINUTES" --quiet \
+      --set env.threads=$SHARE ${SET:-} 2>&1 | nowarp | sed "s/^/[${NAMES[$i]}] /" >> "$LOG"
+    taskset -c "$first-$last" timeout $(( DEADLINE_S - (SECONDS - T0) - 10 )) python3 -m inferact track eval \
+      "/tmp/native/${NAMES[$i]}" --rollouts "${EVAL_ROLLOUTS:-16}" --json 2>> "$LOG" | sed -n '/^{/,$p' > "$OUT/${NAMES[$i]}_eval.json"
+    tar czf "$OUT/${NAMES[$i]}.tgz" -C /tmp/native "${NAMES[$i]}" ) &
+  PIDS+=($!)
+done
+wait "${PIDS[@]}"
+for n in "${NAMES[@]}"; do
+  python3 -c "import json; d = json.load(open('$OUT/${n}_eval.json')); print('$n: tracking', d['tracking_score'], 'success', d['success_rate'])" 2>&1 | tee -a "$LOG"
+done
+say "done"
