@@ -23,21 +23,6 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def seat_front(spec) -> tuple[float, float]:
-    """(front edge y in the object's frame, the seat box's underside height): the seat box is the one whose top is
-    the support height and reaches furthest to the front; below its underside the feet may pass (a chair's thin
-    slab: 0.43 m; a sofa's cushion block: 0.08 m, its feet's height)."""
-    import numpy as np
-
-    lo = {b: np.subtract(b.center, b.half_size) for b in spec.boxes}
-    hi = {b: np.add(b.center, b.half_size) for b in spec.boxes}
-    seat = [b for b in spec.boxes if abs(hi[b][2] - spec.support_height) < 1e-6]
-    if not seat:
-        raise SystemExit(f"{spec.name} has no box whose top is its support height {spec.support_height:.3f} m")
-    box = max(seat, key=lambda b: hi[b][1])
-    return float(hi[box][1]), float(lo[box][2])
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--motion", required=True, help="a clip file, as for track train (cropped as the tracker crops it)")
@@ -54,6 +39,7 @@ def main(argv=None) -> int:
     from inferact.scene.catalogue import builtin_objects
     from inferact.scene.layout_io import load_layout
     from inferact.scene.reference_clearance import character_spheres, sphere_geoms
+    from inferact.scene.seats import seat_front
     from inferact.track.tracker import TrackConfig, load_motion_spec
 
     defaults = TrackConfig()
@@ -70,7 +56,10 @@ def main(argv=None) -> int:
         layout = load_layout(path, tuple(objects.values()))
         slot = layout.slots[0]
         spec, q = objects[slot.object], slot.placement
-        front, under = seat_front(spec)
+        seat = seat_front(spec)
+        if seat is None:
+            parser.error(f"{spec.name} has no box whose top is its support height {spec.support_height:.3f} m")
+        front, under = seat
         c, s = np.cos(q.yaw), np.sin(q.yaw)
         print(f"{path}: {spec.name} (seat {spec.support_height:.2f} m) at ({q.x:.2f}, {q.y:.2f}, yaw {q.yaw:.2f}); "
               f"seat front edge at y = {front:+.2f} m of its frame, the seat box's underside {under:.2f} m above the floor")

@@ -84,6 +84,10 @@ class PriorConfig:
     a good return but smaller than what a working seat gains over no seat."""
     yaw_scale: float = 0.3
     """Metres per radian of heading error in the distance (and in the clustering features)."""
+    seat_depth: float | None = None
+    """Where on a fronted seat (chair, sofa) the pelvis prior is compared: None, its support centre (the middle of
+    the seat surface); a depth in metres, the middle of the seat's front ``seat_depth`` metres
+    (``inferact.scene.seats.rest_point``), so a deep sofa is not placed with the pelvis far back on its cushion."""
     distance_threshold: float = 0.6
     """Agglomerative clustering (average linkage) merges clusters closer than this (metres)."""
     min_cluster_fraction: float = 0.1
@@ -157,6 +161,8 @@ class LayoutConfig:
         require(0.0 <= self.frame_value.decay <= 1.0, f"frame_value.decay={self.frame_value.decay} must be in [0, 1]")
         require(self.prior.alpha >= 0, f"prior.alpha={self.prior.alpha} is a penalty weight and must be >= 0")
         require(self.prior.distance_threshold > 0, "prior.distance_threshold must be > 0")
+        require(self.prior.seat_depth is None or 0 < self.prior.seat_depth <= 2.0,
+                f"prior.seat_depth={self.prior.seat_depth} must be None (support centres) or a depth in (0, 2] metres")
         require(self.curve_points >= 0 and self.curve_interval >= 0,
                 f"curve_points={self.curve_points} and curve_interval={self.curve_interval} must be >= 0")
         require(self.generator.placement_margin >= 0 and self.generator.min_half_extent > 0,

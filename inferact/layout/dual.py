@@ -50,6 +50,7 @@ from inferact.layout import pose_prior as pp
 from inferact.layout.config import LayoutConfig
 from inferact.motion.motion import Motion
 from inferact.rl import checkpoint as ckpt
+from inferact.scene.seats import rest_points
 from inferact.scene.types import Layout, ObjectSpec
 
 
@@ -118,8 +119,9 @@ class LayoutSetup:
         return gen.GeneratorShape(len(self.motions), self.config.env.num_slots, len(self.objects))
 
     @property
-    def support_centers(self) -> np.ndarray:
-        return np.asarray([o.support_center for o in self.objects], np.float32)
+    def prior_points(self) -> np.ndarray:
+        """(N, 2) object-frame point of each object that the pose prior puts under the pelvis."""
+        return rest_points(self.objects, self.config.prior.seat_depth)
 
     def env(self, env_config=None, layouts: list[Layout] | None = None):
         from inferact.sim.backends import make_tracking_env
@@ -244,7 +246,7 @@ class DualLoop:
         self.gen_opt = gen.optimizer(gcfg)
         self.fv_opt, self._fv_train = fv.make_frame_value_trainer(cfg.frame_value.learning_rate, cfg.frame_value.steps)
         centre, half = jnp.asarray(st.frame.centre), jnp.asarray(st.frame.half_extent)
-        support = jnp.asarray(st.support_centers)
+        support = jnp.asarray(st.prior_points)
         durations = env.library.duration
         env_motion = jnp.arange(B, dtype=jnp.int32) % M
         rsi = cfg.env.reference_state_init

@@ -9,7 +9,8 @@ threshold in metres) on (x, y, s cos h, s sin h) with s = ``yaw_scale`` metres p
 clusters are dropped; the rest, largest first, are the priors q_bar and their number sets L.
 
 A placement q is not compared with q_bar directly (the object origin is not where the pelvis
-goes): its *support point* (origin + R(yaw) ObjectSpec.support_center) is compared with the
+goes): its *support point* (origin + R(yaw) p, p the object's prior point: ``ObjectSpec.support_center``, or
+with ``prior.seat_depth`` a fronted seat's rest point, ``inferact.scene.seats``) is compared with the
 pelvis xy, and its front direction (object +y rotated by yaw, where a sitter faces) with the pelvis
 heading: d^2 = |s - p|^2 + w (yaw_scale * wrap(yaw + pi/2 - h))^2.
 """
@@ -111,18 +112,18 @@ def prior_arrays(priors: list[PosePriors], num_slots: int) -> tuple[np.ndarray, 
     return centres, weights, counts
 
 
-def support_points(ids, placements, support_centers):
-    """(B, L, 2) world xy of each placed object's support centre (origin + R(yaw) support_center)."""
-    sc = jnp.asarray(support_centers)[jnp.maximum(ids, 0)]
+def support_points(ids, placements, prior_points):
+    """(B, L, 2) world xy of each placed object's prior point (origin + R(yaw) prior_points[id])."""
+    sc = jnp.asarray(prior_points)[jnp.maximum(ids, 0)]
     c, s = jnp.cos(placements[..., 2]), jnp.sin(placements[..., 2])
     x = placements[..., 0] + c * sc[..., 0] - s * sc[..., 1]
     y = placements[..., 1] + s * sc[..., 0] + c * sc[..., 1]
     return jnp.stack([x, y], axis=-1)
 
 
-def prior_sq_distance(ids, placements, centres, yaw_weight, support_centers, yaw_scale: float):
+def prior_sq_distance(ids, placements, centres, yaw_weight, prior_points, yaw_scale: float):
     """(B, L) ||q - q_bar||^2 as defined in the module docstring (centres (B, L, 3), yaw_weight (B, L))."""
-    d_xy = jnp.sum(jnp.square(support_points(ids, placements, support_centers) - centres[..., :2]), axis=-1)
+    d_xy = jnp.sum(jnp.square(support_points(ids, placements, prior_points) - centres[..., :2]), axis=-1)
     front = placements[..., 2] + jnp.pi / 2
     d_yaw = (front - centres[..., 2] + jnp.pi) % (2 * jnp.pi) - jnp.pi
     return d_xy + yaw_weight * jnp.square(yaw_scale * d_yaw)

@@ -1,0 +1,47 @@
+"""Where on a seat a sitter rests: the seat's front edge and the point behind it where the pelvis goes.
+
+A seat with a front (categories ``chair`` and ``sofa``: a backrest at -y, the knees towards +y) is sat on from
+its front edge. ``support_center`` is the middle of its seat surface, which on a deep seat (a 0.7 m sofa cushion)
+lies far behind where a person who sits down and stands up again rests: the pelvis then sits deep, the lower
+legs hang against the seat's solid face, and there is no room to bring the feet under the body to rise.
+:func:`rest_point` is the middle of the seat's front ``seat_depth`` metres instead (the support centre itself on a
+seat no deeper than that, and on every object without a front).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from inferact.scene.types import ObjectSpec
+
+FRONTED = ("chair", "sofa")
+"""Categories whose +y side is a front a sitter's knees face (backless stools, beds, tables have none)."""
+
+
+def seat_front(spec: ObjectSpec) -> tuple[float, float] | None:
+    """(front edge y in the object's frame, the seat box's underside height), or None when no box's top is the
+    support height. The seat box is the one whose top is the support height and reaches furthest to the front;
+    below its underside the feet may pass (a chair's thin slab: 0.43 m; a sofa's cushion block: 0.08 m)."""
+    tops = [(np.add(b.center, b.half_size), np.subtract(b.center, b.half_size)) for b in spec.boxes]
+    seat = [(hi, lo) for hi, lo in tops if abs(hi[2] - spec.support_height) < 1e-6]
+    if not seat:
+        return None
+    hi, lo = max(seat, key=lambda t: t[0][1])
+    return float(hi[1]), float(lo[2])
+
+
+def rest_point(spec: ObjectSpec, seat_depth: float | None) -> tuple[float, float]:
+    """Object-frame (x, y) where a sitter's pelvis rests: on a fronted seat deeper than ``seat_depth``, the middle
+    of its front ``seat_depth`` metres; otherwise (or with ``seat_depth`` None) ``spec.support_center``."""
+    cx, cy = spec.support_center
+    if seat_depth is None or spec.category not in FRONTED:
+        return float(cx), float(cy)
+    front = seat_front(spec)
+    if front is None:
+        return float(cx), float(cy)
+    return float(cx), float(max(cy, front[0] - seat_depth / 2))
+
+
+def rest_points(objects, seat_depth: float | None) -> np.ndarray:
+    """(N, 2) :func:`rest_point` of each object."""
+    return np.asarray([rest_point(o, seat_depth) for o in objects], np.float32).reshape(-1, 2)

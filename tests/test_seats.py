@@ -1,0 +1,57 @@
+"""Where on a seat the pose prior puts the pelvis (inferact.scene.seats, prior.seat_depth)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from inferact.errors import InferactError
+from inferact.layout.config import LayoutConfig, PriorConfig
+from inferact.scene.catalogue import builtin_objects
+from inferact.scene.seats import rest_point, rest_points, seat_front
+
+OBJECTS = {o.name: o for o in builtin_objects()}
+
+
+def test_seat_front_is_the_front_edge_of_the_seat_box_and_its_underside():
+    front, under = seat_front(OBJECTS["sofa_three_seat"])
+    assert front == pytest.approx(0.45) and under == pytest.approx(0.08, abs=0.01)  # a cushion block down to its feet
+    front, under = seat_front(OBJECTS["chair_kitchen"])
+    assert front == pytest.approx(0.23) and under > 0.4  # a thin slab on legs
+
+
+def test_a_deep_seat_rests_the_pelvis_near_its_front_and_a_shallow_one_at_its_middle():
+    sofa, chair = OBJECTS["sofa_three_seat"], OBJECTS["chair_kitchen"]
+    front = seat_front(sofa)[0]
+    # the middle of the sofa's 0.7 m cushion is 0.35 m behind the edge; with a 0.3 m band, 0.15 m
+    assert front - sofa.support_center[1] == pytest.approx(0.35)
+    assert front - rest_point(sofa, 0.3)[1] == pytest.approx(0.15)
+    assert rest_point(sofa, 0.3)[0] == sofa.support_center[0]
+    # a seat no deeper than the band keeps its support centre
+    assert rest_point(chair, 0.6) == pytest.approx(chair.support_center)
+    # None is the paper's reading: every object's support centre
+    assert np.allclose(rest_points(builtin_objects(), None), [o.support_center for o in builtin_objects()])
+
+
+def test_objects_without_a_front_keep_their_support_centre():
+    for o in builtin_objects():
+        if o.category not in ("chair", "sofa"):
+            assert rest_point(o, 0.3) == pytest.approx(o.support_center), o.name
+
+
+def test_the_layout_loop_compares_the_pelvis_with_the_rest_points():
+    from inferact.layout.config import resolve_config
+    from inferact.layout.dual import setup
+
+    base = resolve_config(LayoutConfig(motions=("proc:sit:0.45",)), 32)
+    deep = dataclasses.replace(base, prior=dataclasses.replace(base.prior, seat_depth=0.3))
+    names = [o.name for o in setup(base).objects]
+    i = names.index("sofa_three_seat")
+    assert setup(base).prior_points[i, 1] == pytest.approx(0.10)
+    assert setup(deep).prior_points[i, 1] == pytest.approx(0.30)
+
+
+def test_an_out_of_range_seat_depth_is_a_one_line_error():
+    cfg = LayoutConfig(prior=PriorConfig(seat_depth=-0.1))
+    with pytest.raises(InferactError, match="prior.seat_depth"):
+        cfg.validate()
