@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# One device call that uses the lent machine's host CPUs, not its GPU: cpu-preset tracker runs on the native
-# MuJoCo backend with JAX on the CPU (the same code path as the 2-core CPU cells), several side by side, each
-# pinned to its own share of the cores. For diagnoses that would take the 2-core machine an hour per run.
+# One device call that uses the lent machine's host CPUs, not its GPU: cpu-preset tracker or layout runs on the
+# native MuJoCo backend with JAX on the CPU (the same code path as the 2-core CPU cells), several side by side,
+# each pinned to its own share of the cores. For diagnoses that would take the 2-core machine an hour per run.
 # Usage on the device, from the repo root holding .whl/ and the inputs:
-#   DEADLINE_S=540 bash scripts/device_native.sh NAME "TRACK TRAIN ARGS" [NAME "ARGS" ...]
-# e.g. bash scripts/device_native.sh sofa "--motion .data/motions/armchair.npy --crop auto --layout L.json"
-# Each run trains with `inferact track train ARGS --preset cpu --seed 0 --out /tmp/native/NAME` for as long as the
-# deadline allows (less EVAL_RESERVE_S), then `track eval`. Back in $OUT: run.log, NAME.tgz (the run folder),
-# NAME_eval.json. Knobs: SET (--set overrides for every run; ARGS must hold no --set of its own, since the last --set
+#   DEADLINE_S=540 bash scripts/device_native.sh NAME "track|layout ARGS" [NAME "track|layout ARGS" ...]
+# e.g. bash scripts/device_native.sh sofa "track --motion .data/motions/armchair.npy --crop auto --layout L.json"
+# Each run trains with `inferact track|layout train ARGS --preset cpu --seed 0 --out /tmp/native/NAME` for as long
+# as the deadline allows (less EVAL_RESERVE_S), then `track|layout eval`. Back in $OUT: run.log, NAME.tgz (the
+# run folder), NAME_eval.json. Knobs: SET (--set overrides for every run; ARGS must hold no --set of its own, since the last --set
 # of a command line wins), SEED (0), EVAL_RESERVE_S (120), EVAL_ROLLOUTS (16).
 set -uo pipefail
 T0=$SECONDS
@@ -31,12 +31,14 @@ say "${#NAMES[@]} runs x $SHARE cores, $MINUTES training minutes each"
 PIDS=()
 for i in "${!NAMES[@]}"; do
   first=$(( i * SHARE )); last=$(( first + SHARE - 1 ))
-  # ARGS is split on purpose: it is one command line's worth of track-train flags
+  read -r cmd rest <<< "${ARGS[$i]}"
+  case $cmd in track|layout) ;; *) echo "run ${NAMES[$i]}: ARGS must start with track or layout, got '$cmd'"; exit 2;; esac
+  # rest is split on purpose: it is one command line's worth of train flags
   # shellcheck disable=SC2086
-  ( taskset -c "$first-$last" timeout $(( DEADLINE_S - EVAL_RESERVE_S )) python3 -m inferact track train ${ARGS[$i]} \
+  ( taskset -c "$first-$last" timeout $(( DEADLINE_S - EVAL_RESERVE_S )) python3 -m inferact "$cmd" train $rest \
       --preset cpu --seed "${SEED:-0}" --out "/tmp/native/${NAMES[$i]}" --minutes "$MINUTES" --quiet \
       --set env.threads=$SHARE ${SET:-} 2>&1 | nowarp | sed "s/^/[${NAMES[$i]}] /" >> "$LOG"
-    taskset -c "$first-$last" timeout $(( DEADLINE_S - (SECONDS - T0) - 10 )) python3 -m inferact track eval \
+    taskset -c "$first-$last" timeout $(( DEADLINE_S - (SECONDS - T0) - 10 )) python3 -m inferact "$cmd" eval \
       "/tmp/native/${NAMES[$i]}" --rollouts "${EVAL_ROLLOUTS:-16}" --json 2>> "$LOG" | sed -n '/^{/,$p' > "$OUT/${NAMES[$i]}_eval.json"
     tar czf "$OUT/${NAMES[$i]}.tgz" -C /tmp/native "${NAMES[$i]}" ) &
   PIDS+=($!)
