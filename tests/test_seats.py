@@ -55,3 +55,11 @@ def test_an_out_of_range_seat_depth_is_a_one_line_error():
     cfg = LayoutConfig(prior=PriorConfig(seat_depth=-0.1))
     with pytest.raises(InferactError, match="prior.seat_depth"):
         cfg.validate()
+
+
+def test_a_preset_may_set_the_prior(monkeypatch):
+    from inferact.layout import config as layout_config
+
+    monkeypatch.setitem(layout_config.PRESET_LOOP, "cpu", {**layout_config.PRESET_LOOP["cpu"], "prior": {"seat_depth": 0.25}})
+    cfg = layout_config.resolve_config(LayoutConfig(preset="cpu"), 32)
+    assert cfg.prior.seat_depth == 0.25 and cfg.prior.alpha == PriorConfig().alpha

@@ -214,9 +214,10 @@ def resolve_config(config: LayoutConfig, num_objects: int) -> LayoutConfig:
     env = dataclasses.replace(config.env, **loop.pop("env", {}))
     warm = dataclasses.replace(config.warm_start, **loop.pop("warm_start", {}))
     gcfg = dataclasses.replace(config.generator, **loop.pop("generator", {}))
+    prior = dataclasses.replace(config.prior, **loop.pop("prior", {}))
     ppo = dataclasses.replace(ppo, seed=config.seed)
-    return sync_network(dataclasses.replace(config, ppo=ppo, frame_value=fv, env=env, warm_start=warm, generator=gcfg, **loop),
-                        num_objects)
+    return sync_network(dataclasses.replace(config, ppo=ppo, frame_value=fv, env=env, warm_start=warm, generator=gcfg,
+                                            prior=prior, **loop), num_objects)
 
 
 def sync_network(config: LayoutConfig, num_objects: int) -> LayoutConfig:
