@@ -45,9 +45,9 @@ def test_the_layout_loop_compares_the_pelvis_with_the_rest_points():
 
     base = resolve_config(LayoutConfig(motions=("proc:sit:0.45",)), 32)
     deep = dataclasses.replace(base, prior=dataclasses.replace(base.prior, seat_depth=0.3))
-    names = [o.name for o in setup(base).objects]
-    i = names.index("sofa_three_seat")
-    assert setup(base).prior_points[i, 1] == pytest.approx(0.10)
+    st = setup(base)
+    i = [o.name for o in st.objects].index("sofa_three_seat")
+    assert st.prior_points[i, 1] == pytest.approx(0.10)
     assert setup(deep).prior_points[i, 1] == pytest.approx(0.30)
 
 

@@ -20,6 +20,7 @@ from inferact.character import skeleton as sk
 from inferact.errors import InferactError
 from inferact.motion.motion import Motion
 from inferact.scene.reference_clearance import character_spheres, deepest_penetration
+from inferact.scene.seats import support_top_boxes
 from inferact.scene.types import Box, Layout, ObjectSpec, Placement, Slot
 
 
@@ -80,7 +81,7 @@ def implied_support(motion: Motion, frames: np.ndarray, kind: str) -> ImpliedSup
 
 def support_box(spec: ObjectSpec) -> Box:
     """The proxy box whose top is the object's support surface (the largest such box)."""
-    tops = [b for b in spec.boxes if abs(b.center[2] + b.half_size[2] - spec.support_height) < 5e-3]
+    tops = support_top_boxes(spec, 5e-3)
     if not tops:
         raise InferactError(f"object {spec.name!r} has no box whose top is at its support height {spec.support_height:.3f} m")
     return max(tops, key=lambda b: b.half_size[0] * b.half_size[1])

@@ -18,16 +18,20 @@ FRONTED = ("chair", "sofa")
 """Categories whose +y side is a front a sitter's knees face (backless stools, beds, tables have none)."""
 
 
+def support_top_boxes(spec: ObjectSpec, tol: float) -> list:
+    """The proxy boxes whose top lies within ``tol`` metres of the object's support height."""
+    return [b for b in spec.boxes if abs(b.center[2] + b.half_size[2] - spec.support_height) < tol]
+
+
 def seat_front(spec: ObjectSpec) -> tuple[float, float] | None:
     """(front edge y in the object's frame, the seat box's underside height), or None when no box's top is the
     support height. The seat box is the one whose top is the support height and reaches furthest to the front;
     below its underside the feet may pass (a chair's thin slab: 0.43 m; a sofa's cushion block: 0.08 m)."""
-    tops = [(np.add(b.center, b.half_size), np.subtract(b.center, b.half_size)) for b in spec.boxes]
-    seat = [(hi, lo) for hi, lo in tops if abs(hi[2] - spec.support_height) < 1e-6]
+    seat = support_top_boxes(spec, 1e-6)
     if not seat:
         return None
-    hi, lo = max(seat, key=lambda t: t[0][1])
-    return float(hi[1]), float(lo[2])
+    box = max(seat, key=lambda b: b.center[1] + b.half_size[1])
+    return float(box.center[1] + box.half_size[1]), float(box.center[2] - box.half_size[2])
 
 
 def rest_point(spec: ObjectSpec, seat_depth: float | None) -> tuple[float, float]:
