@@ -8,7 +8,8 @@
 # Each run trains with `inferact track|layout train ARGS --preset cpu --seed 0 --out /tmp/native/NAME` for as long
 # as the deadline allows (less EVAL_RESERVE_S), then `track|layout eval`. Back in $OUT: run.log, NAME.tgz (the
 # run folder), NAME_eval.json. Knobs: SET (--set overrides for every run; ARGS must hold no --set of its own, since the last --set
-# of a command line wins), SEED (0), EVAL_RESERVE_S (120), EVAL_ROLLOUTS (16).
+# of a command line wins), SEED (0), EVAL_RESERVE_S (120), EVAL_ROLLOUTS (16). A run continues where an earlier
+# call left it when .carry/native/NAME.tgz (that call's NAME.tgz, carried back) exists: the same ARGS resume it.
 set -uo pipefail
 T0=$SECONDS
 DEADLINE_S=${DEADLINE_S:-540}
@@ -27,6 +28,11 @@ CORES=$(nproc); SHARE=$(( CORES / ${#NAMES[@]} ))
   python3 -c "import jax, mujoco; print('jax', jax.__version__, 'mujoco', mujoco.__version__, jax.devices())"; } 2>&1 | nowarp | tee -a "$LOG"
 MINUTES=$(python3 -c "print(round(max(0.5, ($DEADLINE_S - $EVAL_RESERVE_S - $(( SECONDS - T0 ))) / 60 - 1.5), 2))")
 say "${#NAMES[@]} runs x $SHARE cores, $MINUTES training minutes each"
+
+mkdir -p /tmp/native
+for n in "${NAMES[@]}"; do
+  if [ -f ".carry/native/$n.tgz" ]; then tar xzf ".carry/native/$n.tgz" -C /tmp/native && say "$n: resuming the carried run"; fi
+done
 
 PIDS=()
 for i in "${!NAMES[@]}"; do
