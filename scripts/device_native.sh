@@ -46,6 +46,10 @@ for i in "${!NAMES[@]}"; do
       --set env.threads=$SHARE ${SET:-} 2>&1 | nowarp | sed "s/^/[${NAMES[$i]}] /" >> "$LOG"
     taskset -c "$first-$last" timeout $(( DEADLINE_S - (SECONDS - T0) - 10 )) python3 -m inferact "$cmd" eval \
       "/tmp/native/${NAMES[$i]}" --rollouts "${EVAL_ROLLOUTS:-16}" --json 2>> "$LOG" | sed -n '/^{/,$p' > "$OUT/${NAMES[$i]}_eval.json"
+    # only the latest checkpoint of each kind travels back (a file from $OUT may hold 16 MiB; one is about 11 MB)
+    for d in checkpoints layout_checkpoints; do
+      ls -d "/tmp/native/${NAMES[$i]}/$d"/ckpt_* 2>/dev/null | sort | head -n -1 | xargs -r rm -rf
+    done
     tar czf "$OUT/${NAMES[$i]}.tgz" -C /tmp/native "${NAMES[$i]}" ) &
   PIDS+=($!)
 done
