@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""How often the reference body's arm geoms touch the clip's object: the geoms that have no object contact pair today.
+"""Which of the reference body's geoms touch a layout's object, and in how many frames of the clip.
 
-The simulator pairs only ``env.object_contact_geoms`` (12 of the humanoid's 18 geoms) with the object
-slots, so clavicles, upper arms and lower arms pass through armrests and backrests. This puts every
+Written when the simulator paired only 12 of the humanoid's 18 geoms with the object slots (clavicles, upper
+and lower arms passed through armrests); ``env.object_contact_geoms`` now pairs all 18 by default, and geoms
+left out of it are still marked (``*``) and summarised. It shows where a layout supports a pose (the pelvis
+and thighs on a seat) and where it is only touched (hands or arms on a table top). This puts every
 reference frame of a clip into MuJoCo (``mj_kinematics``), places the clip's object as a static box
 union, and measures each humanoid geom's signed distance to it (``mj_geomDistance`` against every box
 of the object). It counts the frames where each geom is inside or touching the object (distance < 0:
@@ -85,18 +87,18 @@ def report(clip: str, summon_layout: str | None, crop: str, near: float) -> None
         dist = geom_object_distances(motion.qpos, layout, objects, near)  # (F, G)
         inside, close = dist < 0.0, dist < near
         print(f"  {label}: {what}")
-        print(f"    {'geom':<16} {'< 0 m':>7} {f'< {near:g} m':>8}   (frames)")
-        for name in excluded:
-            g = sk.GEOM_NAMES.index(name)
-            print(f"    {name:<16} {int(inside[:, g].sum()):7d} {int(close[:, g].sum()):8d}")
-        ex = np.array([sk.GEOM_NAMES.index(n) for n in excluded])
-        paired = np.array([sk.GEOM_NAMES.index(n) for n in DEFAULT_OBJECT_CONTACT_GEOMS])
-        for mask, word in ((inside, "< 0 m"), (close, f"< {near:g} m")):
-            any_ex, any_pa = mask[:, ex].any(1), mask[:, paired].any(1)
-            print(f"    {word}: any of the {len(ex)} unpaired geoms in {int(any_ex.sum())} frames, any of the {len(paired)} paired "
-                  f"in {int(any_pa.sum())}; unpaired only (no paired geom) in {int((any_ex & ~any_pa).sum())}")
-        worst = dist[:, ex].min()
-        print(f"    deepest unpaired geom: {sk.GEOM_NAMES[ex[np.argmin(dist[:, ex].min(0))]]} at {worst:+.3f} m")
+        print(f"    {'geom':<16} {'< 0 m':>7} {f'< {near:g} m':>8}   (frames){'  unpaired' if excluded else ''}")
+        for g, name in enumerate(sk.GEOM_NAMES):
+            if inside[:, g].any() or close[:, g].any() or name in excluded:
+                print(f"    {name:<16} {int(inside[:, g].sum()):7d} {int(close[:, g].sum()):8d}{'  *' if name in excluded else ''}")
+        print(f"    any geom: < 0 m in {int(inside.any(1).sum())} frames, < {near:g} m in {int(close.any(1).sum())}")
+        if excluded:  # geoms without object pairs (env.object_contact_geoms): contacts the physics never makes
+            ex = np.array([sk.GEOM_NAMES.index(n) for n in excluded], dtype=int)
+            paired = np.array([sk.GEOM_NAMES.index(n) for n in DEFAULT_OBJECT_CONTACT_GEOMS], dtype=int)
+            for mask, word in ((inside, "< 0 m"), (close, f"< {near:g} m")):
+                any_ex, any_pa = mask[:, ex].any(1), mask[:, paired].any(1)
+                print(f"    {word}: any of the {len(ex)} unpaired geoms in {int(any_ex.sum())} frames, any of the {len(paired)} "
+                      f"paired in {int(any_pa.sum())}; unpaired only (no paired geom) in {int((any_ex & ~any_pa).sum())}")
 
 
 def geom_object_distances(qpos, layout, objects, distmax: float):

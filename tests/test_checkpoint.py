@@ -162,3 +162,21 @@ def test_learning_rate_decays_by_env_steps_and_resumes_on_schedule(tmp_path):
     assert [m["learning_rate"] for m in resumed.metrics_history] == pytest.approx([lr1, lr1])
     for x, y in zip(_leaves(full.train_state), _leaves(resumed.train_state)):
         assert np.array_equal(x, y)
+
+
+def test_a_checkpoint_from_before_the_penetration_metrics_resumes(tmp_path, monkeypatch):
+    """Env-state metrics added later (``checkpoint.NEW_METRICS``) are a step's outputs: a checkpoint without them
+    loads with the template's values; any other missing leaf is still refused."""
+    cfg = _config(num_envs=8)
+    nets = make_ppo_networks(cfg.network, ENV.observation_size, ENV.action_size)
+    ts = init_train_state(ENV, nets, cfg)
+    path = ckpt.save_checkpoint(tmp_path, ts, cfg)
+    meta = json.loads((path / "manifest.json").read_text())
+    meta["leaves"] = [e for e in meta["leaves"] if e["key"] != ".env_state.metrics['success']"]
+    (path / "manifest.json").write_text(json.dumps(meta))
+    with pytest.raises(InferactError, match="has no value for .env_state.metrics"):
+        ckpt.load_checkpoint(path, ts)
+    monkeypatch.setattr(ckpt, "NEW_METRICS", ("success",))
+    loaded = ckpt.load_checkpoint(path, ts)
+    assert int(loaded.step) == int(ts.step)
+    np.testing.assert_array_equal(np.asarray(loaded.env_state.metrics["success"]), np.asarray(ts.env_state.metrics["success"]))

@@ -275,3 +275,54 @@ def test_focus_starts_put_their_share_of_resets_inside_the_window():
     with pytest.raises(InferactError, match="after the end of a clip"):
         NativeTrackingEnv([sitting_clip()], [seat_object()], layout,
                           dataclasses.replace(CONFIG, focus_start_prob=0.3, focus_start_window=(5.0, 6.0)))
+
+
+def table_top_object() -> ObjectSpec:
+    """A table top 4 cm thick whose slab cuts through the seated test pose's pelvis (top at 0.52 m), on one
+    post away from the body: the pose only fits it by overlapping it, as chair_mo's reference overlaps
+    ``table_dining`` (paper/protocol.md row 20)."""
+    return ObjectSpec("test_slab", "table", (Box((0.0, 0.0, 0.50), (0.4, 0.4, 0.02)), Box((0.35, 0.35, 0.24), (0.03, 0.03, 0.24))),
+                      support_height=0.52)
+
+
+@functools.cache
+def penetration_env(backend: str):
+    """(env, jitted vmapped reset_to, jitted vmapped step) with ``env.max_penetration`` = 2 cm, chair and slab."""
+    cfg = CONFIG.override(max_penetration=0.02)
+    layout = Layout((Slot("test_chair", Placement(0.0, 0.0, FACING_X)),))
+    env = BACKENDS[backend]([sitting_clip()], [seat_object(), table_top_object()], layout, cfg)
+    reset = jax.jit(jax.vmap(lambda k, ids, q: env.reset_to(k, 0, 0.5, ids, q)))
+    return env, reset, jax.jit(jax.vmap(env.step))
+
+
+@pytest.mark.parametrize("backend", [pytest.param("mjx", marks=pytest.mark.slow), "native"])
+def test_a_body_held_inside_an_object_ends_its_episode_after_the_grace_steps(backend):
+    """env 0 sits on the chair, env 1 starts with the slab through its pelvis: env 1's penetration stays over 2 cm
+    and its episode ends at step 3 (after the 2 grace steps) by penetration; env 0 goes on, a few mm deep."""
+    env, reset, step = penetration_env(backend)
+    ids = np.array([[0], [1]], np.int32)
+    q = np.array([[[0.0, 0.0, FACING_X]], [[0.0, 0.0, FACING_X]]], np.float32)
+    s = reset(jax.random.split(jax.random.PRNGKey(1), 2), ids, q)
+    action = _hold_pose_action(env)
+    for k in (1, 2):
+        s = step(s, action)
+        assert not np.asarray(s.done).any(), f"an episode ended at step {k}, inside the grace steps: {s.metrics}"
+        assert float(s.metrics["penetration"][1]) > 0.02 and float(s.metrics["penetration"][0]) < 0.02
+    s = step(s, action)
+    np.testing.assert_array_equal(np.asarray(s.metrics["penetrated"]), [0.0, 1.0])
+    np.testing.assert_array_equal(np.asarray(s.done), [0.0, 1.0])
+    assert float(s.metrics["terminated"][1]) == 1.0 and float(s.metrics["fell"][1]) == 0.0
+
+
+def test_the_penetration_metric_without_termination_is_only_a_measurement(fns, start, env):
+    """Without ``env.max_penetration`` (the default) the deepest contact is reported, and no episode ends for it."""
+    s = fns[1](start, _hold_pose_action(env))
+    depth = np.asarray(s.metrics["penetration"])
+    assert np.all((depth >= 0.0) & (depth < 0.02)) and not np.asarray(s.metrics["penetrated"]).any()
+
+
+@pytest.mark.parametrize("change, message", [({"max_penetration": -0.01}, "env.max_penetration must be a depth > 0"),
+                                             ({"penetration_grace_steps": -1}, "env.penetration_grace_steps must be")])
+def test_bad_penetration_settings_are_one_line_errors(change, message):
+    with pytest.raises(InferactError, match=message):
+        CONFIG.override(**change)

@@ -131,7 +131,7 @@ def bench_native_physics(env, num_envs: int, steps: int, seed: int = 0, thread_c
         qpos, qvel = qpos0.copy(), qvel0.copy()
         t0 = time.perf_counter()
         for _ in range(steps):
-            qpos, qvel, _, _ = env.physics.step(qpos, qvel, hold + 0.1 * rng.standard_normal(hold.shape), mocap_pos, mocap_quat, ids)
+            qpos, qvel, *_ = env.physics.step(qpos, qvel, hold + 0.1 * rng.standard_normal(hold.shape), mocap_pos, mocap_quat, ids)
             bad = ~np.isfinite(qpos).all(axis=1)
             qpos[bad], qvel[bad] = qpos0[bad], 0.0
         return {"physics_only_steps_per_s": num_envs * steps * env.config.substeps / (time.perf_counter() - t0)}

@@ -145,7 +145,8 @@ def cell_portable(cell, root: Path | None = None) -> dict:
 DERIVED_CONFIG_KEYS = (("ppo", "max_train_seconds"), ("ppo", "network", "action_bias_init"), ("env", "threads"))
 """Config fields that do not define the run: the wall-time budget, the pose bias the setup derives from the clips,
 the native backend's thread count (the machine's cores)."""
-LEGACY_DEFAULT_KEYS = {("generator", "normalize_advantages"): True, ("prior", "seat_depth"): None}
+LEGACY_DEFAULT_KEYS = {("generator", "normalize_advantages"): True, ("prior", "seat_depth"): None,
+                       ("env", "max_penetration"): None, ("env", "penetration_grace_steps"): 2}
 """Config fields added after records were published, left out of the digest while they hold the value every run had
 before they existed (as the solver is while it is Newton), so adding them changed no record's digest."""
 _CONFIGS: dict[tuple, dict] = {}

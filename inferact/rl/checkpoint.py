@@ -260,6 +260,15 @@ def _open_checkpoint(path: Path, extra: str | None = None) -> tuple[dict, Any]:
         raise InferactError(f"cannot read checkpoint {path} ({exc}); delete it or resume from another one") from None
 
 
+NEW_METRICS = ("penetration", "penetrated")
+"""Env-state metrics added after checkpoints were written: a step's outputs, recomputed every step, so a
+checkpoint without them resumes with the template's zeros."""
+
+
+def _new_metric(key: str) -> bool:
+    return key.startswith(f"{_ENV_PREFIX}.metrics[") and any(f"['{m}']" in key for m in NEW_METRICS)
+
+
 def load_checkpoint(path: str | Path, template: Any, extra: str | None = None, training: bool = False) -> Any:
     """A train state shaped like ``template`` with the leaves stored at ``path`` (``extra``: that named extra instead).
 
@@ -293,7 +302,8 @@ def _fill_template(path: Path, meta: dict, stored, template: Any) -> Any:
             if entry is None and key in converted:
                 value = converted[key]
             elif entry is None:
-                if (key.startswith(_ENV_PREFIX) and not meta["env_state_saved"]) or _slim_dropped(meta, key):
+                if (key.startswith(_ENV_PREFIX) and not meta["env_state_saved"]) or _slim_dropped(meta, key) \
+                        or _new_metric(key):
                     leaves.append(leaf)
                     continue
                 raise InferactError(f"checkpoint {path} has no value for {key}; it was written by a different "

@@ -49,6 +49,17 @@ class EnvConfig:
     on proc:sit:0.45 (cpu preset, 30 min) success went from 0.00 at 0.5 m to 0.75 (1.0 at 14 min)."""
     fall_height: float = 0.3
     """End the episode when the pelvis or head is this much (metres) lower than the reference's."""
+    max_penetration: float | None = None
+    """End the episode when a humanoid geom is more than this (metres) inside an object at the end of a control
+    step, after the episode's first ``penetration_grace_steps`` steps; None = never (the paper's rule set).
+    MuJoCo's contacts are soft: a reference-state start whose pose overlaps a table top is held there, the
+    slab carrying the character from inside at 3.3 cm depth (chair_mo on ``table_dining``,
+    ``scripts/penetration_probe.py``), where a seated character on a chair rests 0.1-0.2 cm deep, 0.9 cm at
+    most while the reference-PD controller sits down. Evaluation ends such episodes too (paper/protocol.md
+    row 20)."""
+    penetration_grace_steps: int = 2
+    """Control steps at the start of an episode that ``max_penetration`` leaves alone: a reference-state start
+    overlaps a well placed seat by up to 3.1 cm, which the contacts push out within two steps (to < 1.1 cm)."""
     termination_scale_start: float = 1.0
     """Training only: both termination bounds (``termination_distance``, ``fall_height``) start at this
     multiple and fall linearly to 1x over ``termination_anneal_timesteps`` env steps (1 = fixed
@@ -99,6 +110,11 @@ class EnvConfig:
             (isinstance(self.termination_anneal_timesteps, int) and not isinstance(self.termination_anneal_timesteps, bool)
              and self.termination_anneal_timesteps >= 1,
              f"env.termination_anneal_timesteps must be a positive number of env steps, got {self.termination_anneal_timesteps!r}"),
+            (self.max_penetration is None or (isinstance(self.max_penetration, (int, float)) and self.max_penetration > 0),
+             f"env.max_penetration must be a depth > 0 in metres (or null for no penetration termination), got {self.max_penetration!r}"),
+            (isinstance(self.penetration_grace_steps, int) and not isinstance(self.penetration_grace_steps, bool)
+             and self.penetration_grace_steps >= 0,
+             f"env.penetration_grace_steps must be an integer >= 0, got {self.penetration_grace_steps!r}"),
             (self.layout_mode in ("hold", "random"), f"layout_mode must be 'hold' or 'random', got {self.layout_mode!r}"),
             (self.init_pos_noise >= 0 and self.init_joint_noise >= 0, "initial-state noise must be >= 0"),
             (0.0 <= self.first_frame_start_prob <= 1.0,

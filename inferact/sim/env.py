@@ -22,8 +22,9 @@ scored against; the observation's reference block s^R is the *next* frame
 Per-step ``metrics``: the six reward terms (``r_*``), ``reward``, ``contact`` (c_t:
 any humanoid-object pair touching, signed distance < ``contact_distance``, in any physics substep),
 ``fell``, ``terminated``, ``truncated``, ``max_body_error`` (max over hands, feet,
-head, pelvis, metres; the success test is max over an episode < 0.3 m) and
-``nan_resets``.
+head, pelvis, metres; the success test is max over an episode < 0.3 m), ``nan_resets``,
+``penetration`` (the deepest humanoid-object contact, metres) and ``penetrated`` (the episode ended
+because that exceeded ``env.max_penetration``).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ _PELVIS, _HEAD = sk.BODY_NAMES.index("pelvis"), sk.BODY_NAMES.index("head")
 _DOF_LOW = jnp.asarray(sk.DOF_LOW, jnp.float32)
 _DOF_HIGH = jnp.asarray(sk.DOF_HIGH, jnp.float32)
 METRIC_KEYS = tuple(f"r_{t}" for t in TERMS) + (
-    "reward", "contact", "fell", "terminated", "truncated", "max_body_error", "nan_resets",
+    "reward", "contact", "fell", "terminated", "truncated", "max_body_error", "nan_resets", "penetration", "penetrated",
 )
 
 
@@ -241,7 +242,7 @@ class TrackingEnvBase:
         cfg, info = self.config, state.info
         ids, q, motion_id = info["layout_ids"], info["layout_q"], info["motion_id"]
         target = (_DOF_HIGH + _DOF_LOW) / 2 + (_DOF_HIGH - _DOF_LOW) / 2 * jnp.clip(action, -1.0, 1.0)
-        d, qpos, qvel, body_pos, touched = self._advance(state.data, ids, q, target)
+        d, qpos, qvel, body_pos, touched, penetration = self._advance(state.data, ids, q, target)
 
         t = info["ref_time"] + self.dt
         ref = sample_frame(self.library, motion_id, t)
@@ -253,11 +254,14 @@ class TrackingEnvBase:
             body_pos[_HEAD, 2] < ref.body_pos[_HEAD, 2] - scale * cfg.fall_height
         )
         steps = info["step"] + 1
+        # a body held inside an object by soft contacts ends the episode (after the grace steps of a start)
+        penetrated = (penetration > cfg.max_penetration) & (steps > cfg.penetration_grace_steps) \
+            if cfg.max_penetration is not None else jnp.array(False)
         ref_next = sample_frame(self.library, motion_id, t + self.dt)
         obs = ob.observation(qpos, qvel, body_pos, ref_next.qpos, ref_next.qvel, ref_next.body_pos, slot_features(ids, q))
 
         bad = ~(jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel)) & jnp.all(jnp.isfinite(obs)) & jnp.isfinite(reward))
-        terminated = (max_error > scale * cfg.termination_distance) | fell | bad
+        terminated = (max_error > scale * cfg.termination_distance) | fell | penetrated | bad
         out_of_reference = t + self.dt > self._durations[motion_id] + 1e-4
         truncated = ((steps >= cfg.episode_length) | out_of_reference) & ~terminated
         done = terminated | truncated
@@ -272,6 +276,7 @@ class TrackingEnvBase:
         metrics.update(
             reward=reward.astype(jnp.float32), contact=f(touched), fell=f(fell), terminated=terminated.astype(jnp.float32),
             truncated=truncated.astype(jnp.float32), max_body_error=f(max_error), nan_resets=bad.astype(jnp.float32),
+            penetration=f(penetration), penetrated=f(penetrated),
         )
         new_info = {
             "rng": rng,
@@ -295,8 +300,9 @@ class TrackingEnvBase:
         raise NotImplementedError
 
     def _advance(self, data, ids, q, target):
-        """One control step of physics toward PD targets ``target``:
-        (data, qpos, qvel, body positions (15, 3), contact flag c_t over the substeps)."""
+        """One control step of physics toward PD targets ``target``: (data, qpos, qvel, body positions (15, 3),
+        contact flag c_t over the substeps, the deepest humanoid-object penetration (metres, >= 0) in the last
+        substep's contacts)."""
         raise NotImplementedError
 
     def _place_mocaps(self, data, ids, q):
@@ -349,6 +355,14 @@ class TrackingEnv(TrackingEnvBase):
         is_obj = jnp.isin(c.geom, self._object_geoms).any(axis=-1)
         return jnp.any(is_obj & (c.dist < self.config.contact_distance))
 
+    def _object_penetration(self, d: mjx.Data) -> jnp.ndarray:
+        """The deepest humanoid-object contact's depth (metres, >= 0) in one physics step's contacts."""
+        if self.config.num_slots == 0:
+            return jnp.float32(0.0)
+        c = _contact_of(d)
+        is_obj = jnp.isin(c.geom, self._object_geoms).any(axis=-1)
+        return jnp.maximum(jnp.max(jnp.where(is_obj, -c.dist, 0.0), initial=0.0), 0.0).astype(jnp.float32)
+
     def _make_data(self, qpos, qvel, ids, q, mask):
         m = self._env_model(ids, q)
         d = self._data0.replace(qpos=qpos, qvel=qvel, ctrl=qpos[7:])
@@ -365,5 +379,6 @@ class TrackingEnv(TrackingEnvBase):
             return d, touched | self._object_contact(d)
 
         d, touched = jax.lax.fori_loop(0, self.config.substeps, substep, (d, jnp.array(False)))
+        penetration = self._object_penetration(d)  # the last substep's contacts (its start state), as native's sensors
         d = mjx.kinematics(m, d)  # xpos after mjx.step lags qpos by one physics step; refresh it
-        return d, d.qpos, d.qvel, d.xpos[_BODY], touched
+        return d, d.qpos, d.qvel, d.xpos[_BODY], touched, penetration

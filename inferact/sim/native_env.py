@@ -68,14 +68,15 @@ class NativeTrackingEnv(TrackingEnvBase):
     def _host_step(self, qpos, qvel, target, mocap_pos, mocap_quat, ids):
         q, lead = _flat(qpos, 1)
         n, L = q.shape[0], self.config.num_slots
-        qpos1, qvel1, body, touched = self.physics.step(
+        qpos1, qvel1, body, touched, penetration = self.physics.step(
             q.astype(np.float64), np.asarray(qvel, np.float64).reshape(n, -1), np.asarray(target, np.float64).reshape(n, -1),
             np.asarray(mocap_pos, np.float64).reshape(n, L, 3), np.asarray(mocap_quat, np.float64).reshape(n, L, 4),
             np.asarray(ids).reshape(n, L))
         return (qpos1.astype(np.float32).reshape(lead + qpos1.shape[1:]),
                 qvel1.astype(np.float32).reshape(lead + qvel1.shape[1:]),
                 body.astype(np.float32).reshape(lead + body.shape[1:]),
-                touched.reshape(lead))
+                touched.reshape(lead),
+                penetration.astype(np.float32).reshape(lead))
 
     @host_callback
     def _host_kinematics(self, qpos, mask):
@@ -102,8 +103,9 @@ class NativeTrackingEnv(TrackingEnvBase):
             jax.ShapeDtypeStruct(data.qvel.shape, jnp.float32),
             jax.ShapeDtypeStruct((sk.NUM_BODIES, 3), jnp.float32),
             jax.ShapeDtypeStruct((), jnp.bool_),
+            jax.ShapeDtypeStruct((), jnp.float32),
         )
-        qpos, qvel, body_pos, touched = jax.pure_callback(
+        qpos, qvel, body_pos, touched, penetration = jax.pure_callback(
             self._host_step, shapes, data.qpos, data.qvel, target, mocap_pos, mocap_quat, jnp.asarray(ids, jnp.int32),
             vmap_method="broadcast_all")
-        return NativeData(qpos=qpos, qvel=qvel), qpos, qvel, body_pos, touched
+        return NativeData(qpos=qpos, qvel=qvel), qpos, qvel, body_pos, touched, penetration

@@ -12,7 +12,7 @@ What comes from MuJoCo itself:
   are read after each ``mj_step``, i.e. at the state *before* integration (one substep
   stale, as ``xpos`` after ``mjx.step``), so they serve the stale-free check in the tests,
   not the observation.
-* the contact flag c_t: one ``contact`` sensor per slot (humanoid subtree vs the slot's
+* the contact flag c_t (and the penetration depth of ``env.max_penetration``): one ``contact`` sensor per slot (humanoid subtree vs the slot's
   body: the count of MuJoCo's own contacts between them and the smallest distance), so a
   slot counts when it has a contact deeper than ``contact_distance`` (<= 0: touching), the
   same test as MJX's over the same pairs. Like MJX's ``d.contact`` after ``mjx.step``, a
@@ -113,7 +113,9 @@ class NativePhysics:
     # ---- physics -----------------------------------------------------------------------------
     def step(self, qpos, qvel, ctrl, mocap_pos, mocap_quat, ids):
         """One control step for N envs: (N, nq), (N, nv), (N, nu), (N, L, 3), (N, L, 4), (N, L) ->
-        next qpos (N, nq), qvel (N, nv), body positions (N, 15, 3) and contact flag (N,) over the substeps."""
+        next qpos (N, nq), qvel (N, nv), body positions (N, 15, 3), contact flag (N,) over the substeps and
+        penetration (N,): the deepest humanoid-object contact's depth (metres, >= 0) in the last substep's contacts
+        (the state that substep started from, as MJX's ``d.contact`` after its last ``mjx.step``)."""
         n = qpos.shape[0]
         models = [self.model_for(tuple(row)) for row in np.asarray(ids).reshape(n, -1).tolist()]
         state0 = np.empty((n, self.nstate))
@@ -130,7 +132,10 @@ class NativePhysics:
         qvel1 = final[:, 1 + self._nq:1 + self._nq + self._nv]
         hit = (sensors[:, :, self._found_cols] > 0) & (sensors[:, :, self._dist_cols] < self.contact_distance)
         touched = hit.any(axis=(1, 2))
-        return qpos1, qvel1, self.kinematics(qpos1), touched
+        last = sensors[:, -1]
+        depth = np.where(last[:, self._found_cols] > 0, -last[:, self._dist_cols], 0.0)
+        penetration = np.maximum(depth.max(axis=1, initial=0.0), 0.0)
+        return qpos1, qvel1, self.kinematics(qpos1), touched, penetration
 
     def _zero_warmstart(self, n: int) -> np.ndarray:
         """(n, nv) zeros, allocated once per batch size: every control step starts the solver cold, as MJX does."""
