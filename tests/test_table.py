@@ -185,3 +185,21 @@ def test_a_failed_ablation_run_is_named_in_its_variants_label(tmp_path):
     cells = expand_suite("ablation", "smoke", root=tmp_path, program=("inferact",))
     curves = variant_curves(cells, failed=[cells[0]])
     assert curves["full"][0] == "full (1 run failed)" and curves["plain_rl"][0] == "plain RL"
+
+
+def test_a_variants_mean_past_its_shortest_run_is_drawn_faded_not_joined():
+    """Two cells of one variant, one stopped at iteration 4 and one going on to 8: the solid mean ends at 4 (both
+    runs), the mean of the one still going is a faded tail from 4 on, and the legend names it once."""
+    from inferact.harness.curves import combine, curves_figure
+
+    full = combine([{2: 0.1, 4: 0.2}, {2: 0.3, 4: 0.4, 6: 0.6, 8: 0.7}])
+    plain = combine([{2: 0.05, 4: 0.05, 6: 0.05}, {2: 0.02, 4: 0.03}])
+    fig = curves_figure({"full": ("full", full), "plain_rl": ("plain RL", plain)})
+    lines = fig.axes[0].get_lines()
+    solid = {line.get_label(): line for line in lines if line.get_alpha() is None}
+    faded = [line for line in lines if line.get_alpha() is not None]
+    assert list(solid["full"].get_xdata()) == [2, 4] and list(solid["plain RL"].get_xdata()) == [2, 4]
+    assert [list(line.get_xdata()) for line in faded] == [[4, 6, 8], [4, 6]]
+    assert [line.get_ydata()[-1] for line in faded] == [0.7, 0.05]
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend.count("faded: mean of the runs still going") == 1 and "full" in legend

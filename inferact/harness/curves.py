@@ -5,7 +5,8 @@ controller iterations: the current generator's most probable layout evaluated as
 (deterministic policy, every clip from its first frame, r_t = 0 after a fall), per motion; a run's
 curve is their mean over motions. (The ``window`` records, averages of r_t over the exploring policy's
 auto-reset steps, barely penalise a layout that makes the character fall and are not used here.) Runs of one variant
-(seeds x motions) are combined at each update iteration: mean line, min-max band.
+(seeds x motions) are combined at each update iteration: mean line, min-max band; past the last iteration that
+every run of a variant reached, its mean over the runs still going is drawn faded.
 """
 
 from __future__ import annotations
@@ -113,20 +114,32 @@ def curves_figure(curves: dict[str, tuple[str, list[dict]]], title: str = "Ablat
     from matplotlib.ticker import MaxNLocator
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    faded_label = "faded: mean of the runs still going"
     for i, (name, (label, points)) in enumerate(curves.items()):
         if not points:
             continue
         style, marker, size = STYLES[i % len(STYLES)]
-        x = [p["iteration"] for p in points]
-        line, = ax.plot(x, [p["mean"] for p in points], linestyle=style, marker=marker, markersize=size,
+        # a mean over fewer runs (the shorter ones have stopped) is not the same curve: it would jump where a
+        # run ends (chair_mo's 8.6M steps against armchair's 21M in one cpu cell each), so it is drawn faded
+        every = max(p["n"] for p in points)
+        whole = [p for p in points if p["n"] == every]
+        partial = [p for p in points if p["n"] < every and p["iteration"] > whole[-1]["iteration"]] if whole else points
+        x = [p["iteration"] for p in whole]
+        line, = ax.plot(x, [p["mean"] for p in whole], linestyle=style, marker=marker, markersize=size,
                         markerfacecolor="none", markeredgewidth=1.5, linewidth=1.8, label=label, zorder=3 + i)
-        ax.fill_between(x, [p["min"] for p in points], [p["max"] for p in points], color=line.get_color(), alpha=0.15)
+        ax.fill_between(x, [p["min"] for p in whole], [p["max"] for p in whole], color=line.get_color(), alpha=0.15)
+        if partial:
+            tail = whole[-1:] + partial
+            ax.plot([p["iteration"] for p in tail], [p["mean"] for p in tail], linestyle=style, marker=marker,
+                    markersize=size * 0.7, markerfacecolor="none", linewidth=1.0, alpha=0.4, color=line.get_color(),
+                    label=faded_label, zorder=2)
+            faded_label = None  # one legend entry for every faded tail
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # iterations are whole: no 2.5 between two points
     ax.set_xlabel("controller update iteration")
     ax.set_ylabel("tracking score")
     ax.set_title("\n".join(textwrap.wrap(f"{title}: mean, shaded min-max over runs", TITLE_CHARS)), fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=9)
+    ax.legend(fontsize=8, framealpha=0.85)
     lines = [w for line in caption.splitlines() for w in textwrap.wrap(line, 120)] if caption else []
     fig.tight_layout(rect=(0, 0.025 * len(lines), 1, 1))
     if lines:
