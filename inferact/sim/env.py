@@ -345,23 +345,24 @@ class TrackingEnv(TrackingEnvBase):
             mocap_quat=d.mocap_quat.at[self._slot_mocaps].set(geo.mocap_quat),
         )
 
-    def _object_contact(self, d: mjx.Data) -> jnp.ndarray:
-        """c for one physics step: any humanoid-object pair with signed distance below ``contact_distance`` (<= 0).
+    def _object_distances(self, d: mjx.Data) -> jnp.ndarray:
+        """Signed distance of each of one physics step's contacts, +inf where it is not a humanoid-object pair.
 
         MJX reports a distance only for touching pairs (separated ones carry a large sentinel)."""
+        c = _contact_of(d)
+        return jnp.where(jnp.isin(c.geom, self._object_geoms).any(axis=-1), c.dist, jnp.inf)
+
+    def _object_contact(self, d: mjx.Data) -> jnp.ndarray:
+        """c for one physics step: any humanoid-object pair with signed distance below ``contact_distance`` (<= 0)."""
         if self.config.num_slots == 0:
             return jnp.array(False)
-        c = _contact_of(d)
-        is_obj = jnp.isin(c.geom, self._object_geoms).any(axis=-1)
-        return jnp.any(is_obj & (c.dist < self.config.contact_distance))
+        return jnp.any(self._object_distances(d) < self.config.contact_distance)
 
     def _object_penetration(self, d: mjx.Data) -> jnp.ndarray:
         """The deepest humanoid-object contact's depth (metres, >= 0) in one physics step's contacts."""
         if self.config.num_slots == 0:
             return jnp.float32(0.0)
-        c = _contact_of(d)
-        is_obj = jnp.isin(c.geom, self._object_geoms).any(axis=-1)
-        return jnp.maximum(jnp.max(jnp.where(is_obj, -c.dist, 0.0), initial=0.0), 0.0).astype(jnp.float32)
+        return jnp.max(-self._object_distances(d), initial=0.0).astype(jnp.float32)
 
     def _make_data(self, qpos, qvel, ids, q, mask):
         m = self._env_model(ids, q)

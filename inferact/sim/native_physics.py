@@ -134,7 +134,7 @@ class NativePhysics:
         touched = hit.any(axis=(1, 2))
         last = sensors[:, -1]
         depth = np.where(last[:, self._found_cols] > 0, -last[:, self._dist_cols], 0.0)
-        penetration = np.maximum(depth.max(axis=1, initial=0.0), 0.0)
+        penetration = depth.max(axis=1, initial=0.0)
         return qpos1, qvel1, self.kinematics(qpos1), touched, penetration
 
     def _zero_warmstart(self, n: int) -> np.ndarray:
