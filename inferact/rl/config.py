@@ -299,9 +299,12 @@ CPU_DECAY_TIMESTEPS = 18_000_000
 """The cpu preset's step size falls linearly from 2e-4 to 2e-5 over 18M env steps (about an hour of a tracker
 run on 2 cores), then stays: what took walk from missing to meeting its target (results/tracker walk_lrd) and
 armchair to 0.671 / 0.94 (armchair_hybrid); every physics method of the cpu suites trains with it."""
-CPU_ENV = {"first_frame_start_prob": 0.25}
+CPU_ENV = {"first_frame_start_prob": 0.25, "max_penetration": 0.02}
 """Env settings of the cpu preset for every controller (tracker, layout runs, SUMMON in physics): a quarter of
-training episodes start at frame 0 (ASE's hybrid initialisation), the rest at random frames (the paper's RSI)."""
+training episodes start at frame 0 (ASE's hybrid initialisation), the rest at random frames (the paper's RSI); an
+episode ends when a body is held more than 2 cm inside an object after its first two steps, since MuJoCo's soft
+contacts otherwise keep a random-frame start that overlaps an object inside it (protocol row 20: on chair_mo this
+took Ours from 0.031 to 0.392 at equal env steps)."""
 
 
 PRESETS = {"smoke": smoke_config, "cpu": cpu_config, "paper": paper_config}
