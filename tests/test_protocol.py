@@ -84,6 +84,22 @@ def test_table1_methods_share_the_controller_initialisation(tmp_path, preset):
                for first_cfg in [configs["summon_physics"]] for cfg in configs.values())
 
 
+def test_cpu_preset_gives_every_controller_the_same_starts_and_terminations():
+    """Row 7c and row 20: the tracker (and so SUMMON in physics) and every layout variant get ``CPU_ENV``."""
+    from inferact.rl.config import CPU_ENV
+    from inferact.track.tracker import TrackConfig, resolve_config as track_resolve
+
+    assert CPU_ENV["max_penetration"] == 0.02 and CPU_ENV["first_frame_start_prob"] == 0.25
+    envs = {"tracker": track_resolve(TrackConfig(motions=("proc:sit:0.45",), preset="cpu")).env}
+    envs.update({v: resolve_config(LayoutConfig(motions=("proc:sit:0.45",), variant=v, preset="cpu"), 32).env
+                 for v in ("full", "plain_rl", "no_contact_gate", "no_pose_prior", "posa_labels")})
+    for name, env in envs.items():
+        assert {k: getattr(env, k) for k in CPU_ENV} == CPU_ENV, name
+    for preset in ("smoke", "paper"):  # the other presets keep the paper's rule: no penetration termination
+        assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).env.max_penetration is None
+        assert track_resolve(TrackConfig(motions=("proc:sit:0.45",), preset=preset)).env.max_penetration is None
+
+
 def test_multi_object_motion_gets_a_slot_per_pose_cluster():
     from inferact.layout import pose_prior as pp
     from inferact.layout.dual import DualLoop, apply_priors, priors_for
