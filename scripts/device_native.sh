@@ -8,7 +8,9 @@
 # Each run trains with `inferact track|layout train ARGS --preset cpu --seed 0 --out /tmp/native/NAME` for as long
 # as the deadline allows (less EVAL_RESERVE_S), then `track|layout eval`. Back in $OUT: run.log, NAME.tgz (the
 # run folder), NAME_eval.json. Knobs: SET (--set overrides for every run; ARGS must hold no --set of its own, since the last --set
-# of a command line wins), SEED (0), EVAL_RESERVE_S (120), EVAL_ROLLOUTS (16). A run continues where an earlier
+# of a command line wins), SEED (0), EVAL_RESERVE_S (120), EVAL_ROLLOUTS (16).
+# The call's files (tracked tree + carry) must stay under 64 MiB: with results/ at ~42 MB (Dec 2026) leave the
+# mujoco_studio wheel (viewer only; `import mujoco` and native physics run without it) out of .whl/ for such calls. A run continues where an earlier
 # call left it when .carry/native/NAME.tgz (that call's NAME.tgz, carried back) exists: the same ARGS resume it.
 set -uo pipefail
 T0=$SECONDS
