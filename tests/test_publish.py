@@ -327,6 +327,11 @@ def test_the_suite_restores_published_cells_and_retrains_a_changed_one(trained, 
     assert "| SUMMON in physics | pending | pending | 0.61 | 0.68 | 0 + 1 pending |" in table
     assert "| SUMMON in physics | sit_h0.45_s0 | pending | pending | — | — | 0 + 1 pending |" in table
     assert "failed" not in table and "## Pending runs" in table
+    # the earlier configuration's record is named beside its pending entry, with its numbers, and not counted
+    entry = next(line for line in table.splitlines() if line.startswith("- `table1/summon_physics/sit_h0.45_s0/s0`"))
+    assert "published under an earlier configuration (code " in entry and "tracking 0.500, success 0.250" in entry
+    assert entry.endswith("not counted until rerun")
+    assert "pending: table1/summon_physics/sit_h0.45_s0/s0 (published under an earlier configuration" in out
     main(_suite(root_c, tmp_path / "out_c", published))
     out = capsys.readouterr().out
     assert "it will be trained again" in out

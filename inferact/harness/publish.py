@@ -266,6 +266,21 @@ def published_state(cell, root: Path, results_dir: Path) -> str:
     return DIFFERS if (published_dir(cell, results_dir) / RECORD).is_file() else NONE
 
 
+def superseded_note(cell, root: Path, results_dir: Path) -> str | None:
+    """For a cell whose own published record is of another configuration: one line naming that record's code and
+    numbers (kept for reference, not counted in the table until the cell is rerun); None otherwise."""
+    if published_state(cell, root, results_dir) != DIFFERS:
+        return None
+    record = _read(published_dir(cell, results_dir) / RECORD) or {}
+    commit = (record.get("commits") or [record.get("commit") or "?"])[-1] or "?"
+    numbers = [f"{name} {record[key]:.3f}" for key, name in (("tracking_score", "tracking"), ("success", "success"))
+               if isinstance(record.get(key), (int, float))]
+    if isinstance(record.get("env_steps"), (int, float)):
+        numbers.append(f"{record['env_steps'] / 1e6:.2f}M env steps")
+    return (f"published under an earlier configuration (code {str(commit)[:7]}" + (": " + ", ".join(numbers) if numbers else "")
+            + "); not counted until rerun")
+
+
 def is_restored(cell) -> bool:
     """Whether the cell's run folder is a restored published run of the cell's current configuration."""
     marker = _read(cell.run_dir / MARKER)

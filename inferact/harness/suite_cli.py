@@ -249,6 +249,15 @@ def publish_dir(args) -> Path | None:
     return PUBLISHED.get(args.preset)
 
 
+def pending_notes(cells, root: Path, published: Path | None) -> dict[str, str]:
+    """Cell name -> why a pending cell has a published folder that is not counted (an earlier configuration's)."""
+    if published is None:
+        return {}
+    from inferact.harness.publish import superseded_note
+
+    return {c.name: note for c in cells if (note := superseded_note(c, root, published)) is not None}
+
+
 def table_cells(cells, ran: set[str], no_train: bool, published: Path | None, root: Path) -> tuple[list, list]:
     """(cells the tables and media read, pending cells). Pending: neither run in this call nor published and, with
     ``--no-train``, neither finished nor published (a budget-stopped run of this machine only counts once published)."""
@@ -387,13 +396,15 @@ def cmd_suite(args) -> int:
             records, missing = collect_records([c for c in these if c not in pending])
             for cell in missing:
                 print(f"no summary: {cell.name} (failed; in the table as failed)")
+            notes = pending_notes(waiting, root, published)
             for cell in waiting:
-                print(f"pending: {cell.name} (neither run nor published; in the table as pending)")
+                print(f"pending: {cell.name} ({notes.get(cell.name, 'neither run nor published')}; in the table as pending)")
             if records or missing or waiting or stem == "table1":
                 title = f"Table 1 (preset {preset.name}, {label}, seeds {list(preset.seeds)})"
                 rows = [(m.name, m.label) for m in SUITES[suite]]
                 outputs += write_table(records, rows[:1] + [SUMMON_CAPSULES] + rows[1:], results, title=title,
-                                       stem=_stem(stem, preset.name), failed=missing, pending=waiting)
+                                       stem=_stem(stem, preset.name), failed=missing, pending=waiting,
+                                       pending_notes=notes)
     else:
         from inferact.harness.curves import cells_caption, variant_curves, write_curves
 

@@ -207,7 +207,7 @@ def _steps(value: float | None) -> str:
 
 
 def format_markdown(rows: Sequence[Row], motion_rows: Sequence[Row], title: str, failed_names: Sequence[str] = (),
-                    pending_names: Sequence[str] = ()) -> str:
+                    pending_names: Sequence[str] = (), pending_notes: dict[str, str] | None = None) -> str:
     errors = any(r.placement_error is not None for r in rows)  # ground truth known (procedural motions)
     err_head, err_rule = (" Placement error (m) |", "---|") if errors else ("", "")
 
@@ -239,8 +239,10 @@ def format_markdown(rows: Sequence[Row], motion_rows: Sequence[Row], title: str,
         lines += ["", "## Failed runs", "", "No summary after the suite ran them (see each folder's `run.log`); they are "
                   "counted as failed above, not in the means:", ""] + [f"- `{n}`" for n in failed_names]
     if pending_names:
-        lines += ["", "## Pending runs", "", "Neither run nor published yet (`--no-train`, or not reached); counted as "
-                  "pending above, not in the means:", ""] + [f"- `{n}`" for n in pending_names]
+        notes = pending_notes or {}
+        lines += ["", "## Pending runs", "", "Neither run nor published under today's configuration yet (`--no-train`, or "
+                  "not reached); counted as pending above, not in the means:", ""] \
+            + [f"- `{n}`" + (f": {notes[n]}" if n in notes else "") for n in pending_names]
     return "\n".join(lines) + "\n"
 
 
@@ -295,11 +297,12 @@ def format_tex(rows: Sequence[Row], motion_rows: Sequence[Row], caption: str) ->
 
 def write_table(records: Sequence[RunRecord], methods: Sequence[tuple[str, str]], out_dir: str | Path,
                 title: str = "Table 1", paper: dict[str, dict] | None = None, stem: str = "table1",
-                failed: Sequence = (), pending: Sequence = ()) -> list[Path]:
+                failed: Sequence = (), pending: Sequence = (), pending_notes: dict[str, str] | None = None) -> list[Path]:
     """Write ``<stem>.md``, ``.csv`` and ``.tex`` into ``out_dir``; returns their paths.
 
     ``failed``: the suite cells whose run failed (see :func:`collect_records`), shown as failed in their rows;
-    ``pending``: the cells neither run nor published, shown as pending."""
+    ``pending``: the cells neither run nor published, shown as pending; ``pending_notes``: cell name -> a line the
+    .md adds to its pending entry (a record published under an earlier configuration)."""
     if not records and not failed and not pending:
         raise InferactError("no finished runs to tabulate; run the suite first (make reproduce-table1)")
     paper = load_paper() if paper is None else paper
@@ -309,7 +312,8 @@ def write_table(records: Sequence[RunRecord], methods: Sequence[tuple[str, str]]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.md", out / f"{stem}.csv", out / f"{stem}.tex"]
-    atomic_write_text(paths[0], format_markdown(rows, motion_rows, title, [c.name for c in failed], [c.name for c in pending]))
+    atomic_write_text(paths[0], format_markdown(rows, motion_rows, title, [c.name for c in failed], [c.name for c in pending],
+                                                   pending_notes))
     atomic_write_text(paths[1], format_csv(rows))
     atomic_write_text(paths[2], format_tex(rows, motion_rows, f"{_tex_escape(title)}: tracking score and success rate (mean $\\pm$ std over seeds and motions)"))
     return paths
