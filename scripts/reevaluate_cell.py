@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -35,13 +34,6 @@ def _local_motions(identity: dict, motions_dir: Path) -> dict[str, str]:
             raise SystemExit(f"error: no clip {stem}.npy / .npz in {motions_dir}; pass the folder the cell trained on with --motions")
         out[str(found[0].resolve())] = None
     return out
-
-
-def _localise(folder: Path, identity: dict, root: Path) -> None:
-    from inferact.harness.publish import to_local
-
-    for path in folder.rglob("*.json"):
-        path.write_text(json.dumps(to_local(json.loads(path.read_text()), identity, root), indent=1))
 
 
 def _override(config_path: Path, overrides: list[str], kind: str) -> None:
@@ -74,14 +66,15 @@ def main(argv=None) -> int:
     identity = {**record["identity"], "inputs": _local_motions(record["identity"], args.motions)}
     motion_dir = args.cell.parent.parent  # results/table1_<preset>/<motion>
 
+    from inferact.harness.publish import copy_run_local
+
     with tempfile.TemporaryDirectory(prefix="reevaluate_") as tmp:
         root = Path(tmp)
         for method_dir in motion_dir.iterdir():  # every published cell of this motion, where <root>/... may point
             for seed_dir in method_dir.glob("s*"):
                 if (seed_dir / "run").is_dir():
-                    dest = root / record["suite"] / method_dir.name / motion_dir.name / seed_dir.name
-                    shutil.copytree(seed_dir / "run", dest)
-                    _localise(dest, identity, root)
+                    copy_run_local(seed_dir / "run", root / record["suite"] / method_dir.name / motion_dir.name
+                                   / seed_dir.name, identity, root)
         run = root / record["suite"] / record["method"] / record["motion"] / f"s{record['seed']}"
         if (run / "tracker" / "config.json").exists():  # SUMMON in physics: the tracker trained on SUMMON's layout
             from inferact.eval.tracking import EvalConfig

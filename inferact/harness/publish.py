@@ -519,6 +519,20 @@ def publish_cell(cell, root: Path, results_dir: Path) -> Path:
     return dest
 
 
+def copy_run_local(source: Path, dest: Path, identity: dict, root: Path) -> None:
+    """Copy a published ``run/`` tree into ``dest`` with the paths in its JSON files made local (:func:`to_local`)."""
+    for path in sorted(Path(source).rglob("*")):
+        if not path.is_file():
+            continue
+        out = Path(dest) / path.relative_to(source)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix == ".json":
+            data = json.loads(path.read_text(encoding="utf-8"))
+            out.write_text(json.dumps(to_local(data, identity, root), indent=2) + "\n", encoding="utf-8")
+        else:
+            shutil.copyfile(path, out)
+
+
 def restore_cell(cell, root: Path, results_dir: Path) -> Path:
     """Copy the matching published ``run/`` into the cell's run folder (paths made local again), with this
     cell's ``cell.json`` and the :data:`MARKER`; the folder is replaced whole. Returns the record folder used."""
@@ -529,16 +543,7 @@ def restore_cell(cell, root: Path, results_dir: Path) -> Path:
     dest = cell.run_dir
     tmp = _temporary_dir(dest)
     try:
-        for path in sorted((source / RUN).rglob("*")):
-            if not path.is_file():
-                continue
-            out = tmp / path.relative_to(source / RUN)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            if path.suffix == ".json":
-                data = json.loads(path.read_text(encoding="utf-8"))
-                out.write_text(json.dumps(to_local(data, identity, root), indent=2) + "\n", encoding="utf-8")
-            else:
-                shutil.copyfile(path, out)
+        copy_run_local(source / RUN, tmp, identity, root)
         atomic_write_json(tmp / "cell.json", identity)
         record = _read(source / RECORD) or {}
         atomic_write_json(tmp / MARKER, {"identity": record.get("identity"), "config_digest": record.get("config_digest"),
