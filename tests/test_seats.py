@@ -33,9 +33,13 @@ def test_a_deep_seat_rests_the_pelvis_near_its_front_and_a_shallow_one_at_its_mi
     assert np.allclose(rest_points(builtin_objects(), None), [o.support_center for o in builtin_objects()])
 
 
-def test_objects_without_a_front_keep_their_support_centre():
+def test_a_deep_table_rests_the_pelvis_behind_its_front_edge_and_a_bed_at_its_middle():
+    table = OBJECTS["coffee_table"]
+    front = seat_front(table)[0]
+    assert front - table.support_center[1] == pytest.approx(0.30)  # a 0.6 m deep top
+    assert front - rest_point(table, 0.3)[1] == pytest.approx(0.15)
     for o in builtin_objects():
-        if o.category not in ("chair", "sofa"):
+        if o.category == "bed":
             assert rest_point(o, 0.3) == pytest.approx(o.support_center), o.name
 
 

@@ -85,9 +85,9 @@ class PriorConfig:
     yaw_scale: float = 0.3
     """Metres per radian of heading error in the distance (and in the clustering features)."""
     seat_depth: float | None = None
-    """Where on a fronted seat (chair, sofa) the pelvis prior is compared: None, its support centre (the middle of
-    the seat surface); a depth in metres, the middle of the seat's front ``seat_depth`` metres
-    (``inferact.scene.seats.rest_point``), so a deep sofa is not placed with the pelvis far back on its cushion."""
+    """Where on a seat (any object but a bed) the pelvis prior is compared: None, its support centre (the middle
+    of the seat surface); a depth in metres, the middle of the seat's front (+y) ``seat_depth`` metres
+    (``inferact.scene.seats.rest_point``), so a deep sofa or table is not placed with the pelvis far back on it."""
     distance_threshold: float = 0.6
     """Agglomerative clustering (average linkage) merges clusters closer than this (metres)."""
     min_cluster_fraction: float = 0.1

@@ -1,11 +1,13 @@
 """Where on a seat a sitter rests: the seat's front edge and the point behind it where the pelvis goes.
 
-A seat with a front (categories ``chair`` and ``sofa``: a backrest at -y, the knees towards +y) is sat on from
-its front edge. ``support_center`` is the middle of its seat surface, which on a deep seat (a 0.7 m sofa cushion)
-lies far behind where a person who sits down and stands up again rests: the pelvis then sits deep, the lower
-legs hang against the seat's solid face, and there is no room to bring the feet under the body to rise.
-:func:`rest_point` is the middle of the seat's front ``seat_depth`` metres instead (the support centre itself on a
-seat no deeper than that, and on every object without a front).
+A seat is sat on from its front edge, the +y side: on a chair or sofa the side away from its backrest; on a
+backless object (a table, stool, crate) the side the pose prior's heading term turns towards the sitter's knees,
+since it aligns the object's +y with the pelvis heading. ``support_center`` is the middle of the seat surface,
+which on a deep seat (a 0.7 m sofa cushion, a 0.6 m coffee table) lies far behind where a person who sits down
+and stands up again rests: the pelvis then sits deep, the lower legs hang against the seat's solid face, and
+there is no room to bring the feet under the body to rise. :func:`rest_point` is the middle of the seat's front
+``seat_depth`` metres instead (the support centre itself on a seat no deeper than that, and on beds, which are
+lain on, not sat on from an edge).
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ import numpy as np
 
 from inferact.scene.types import ObjectSpec
 
-FRONTED = ("chair", "sofa")
-"""Categories whose +y side is a front a sitter's knees face (backless stools, beds, tables have none)."""
+LAIN_ON = ("bed",)
+"""Categories whose pelvis prior stays at the support centre whatever ``seat_depth``: a lying pelvis rests
+in the middle of a bed, not behind one of its edges."""
 
 
 def support_top_boxes(spec: ObjectSpec, tol: float) -> list:
@@ -35,10 +38,11 @@ def seat_front(spec: ObjectSpec) -> tuple[float, float] | None:
 
 
 def rest_point(spec: ObjectSpec, seat_depth: float | None) -> tuple[float, float]:
-    """Object-frame (x, y) where a sitter's pelvis rests: on a fronted seat deeper than ``seat_depth``, the middle
-    of its front ``seat_depth`` metres; otherwise (or with ``seat_depth`` None) ``spec.support_center``."""
+    """Object-frame (x, y) where a sitter's pelvis rests: on a seat deeper than ``seat_depth`` (any object but a
+    bed), the middle of its front ``seat_depth`` metres; otherwise (or with ``seat_depth`` None)
+    ``spec.support_center``."""
     cx, cy = spec.support_center
-    if seat_depth is None or spec.category not in FRONTED:
+    if seat_depth is None or spec.category in LAIN_ON:
         return float(cx), float(cy)
     front = seat_front(spec)
     if front is None:
