@@ -395,7 +395,7 @@ def _run_config_digest(cell) -> str | None:
     return config_digest(config)
 
 
-def _layout_evals(run_dir: Path) -> list[dict]:
+def layout_evals(run_dir: Path) -> list[dict]:
     """A layout run's curve points (the ``eval`` records :mod:`inferact.harness.curves` reads, plus the final
     summary) as tracker evaluation records: env steps from the iteration, minutes from the window records."""
     import numpy as np
@@ -437,7 +437,7 @@ def write_curve(cell, out_dir: Path) -> Path | None:
 
     caption = run_caption(cell.run_dir)  # the cell's own command (SUMMON in physics: not its inner tracker's)
     if cell.method.kind == "layout":
-        return write_eval_curve(_layout_evals(cell.run_dir), out_dir, caption)
+        return write_eval_curve(layout_evals(cell.run_dir), out_dir, caption)
     tracker = cell.run_dir / "tracker" if (cell.run_dir / "tracker").is_dir() else cell.run_dir
     return write_learning_curve(tracker, out_dir=out_dir, caption=caption)
 
