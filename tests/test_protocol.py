@@ -100,6 +100,18 @@ def test_cpu_preset_gives_every_controller_the_same_starts_and_terminations():
         assert track_resolve(TrackConfig(motions=("proc:sit:0.45",), preset=preset)).env.max_penetration is None
 
 
+def test_cpu_preset_rests_the_pelvis_prior_behind_a_seats_front_edge():
+    """Row 19: every layout variant of the cpu preset compares the pelvis with seats' rest points (0.3 m band);
+    smoke and paper keep the support centres."""
+    from inferact.layout.config import CPU_SEAT_DEPTH
+
+    assert CPU_SEAT_DEPTH == 0.3
+    for v in ("full", "plain_rl", "no_contact_gate", "no_pose_prior", "posa_labels"):
+        assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), variant=v, preset="cpu"), 32).prior.seat_depth == 0.3, v
+    for preset in ("smoke", "paper"):
+        assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).prior.seat_depth is None
+
+
 def test_multi_object_motion_gets_a_slot_per_pose_cluster():
     from inferact.layout import pose_prior as pp
     from inferact.layout.dual import DualLoop, apply_priors, priors_for

@@ -184,6 +184,14 @@ apart; at 0.2 it stayed near uniform (top p <= 0.08, entropy 3.39 of 3.47 after 
 advantages differ by ~0.1-0.2 std this early. 0.05 turns a 0.14-std lead into ~16x the probability of the
 rest (paper/protocol.md row 17). Advantages in return units instead (``generator.normalize_advantages=false``,
 row 18) kept the categorical spread but tracked worse on the armchair cell, so the preset keeps unit-std ones."""
+CPU_SEAT_DEPTH = 0.3
+"""prior.seat_depth at the cpu preset: the pose prior puts the pelvis at the middle of a seat's front 0.3 m (0.15 m
+behind its front edge; beds excepted) rather than the middle of its top. The middle put the armchair clip's seated
+pelvis 0.40 m behind the edge of the Ours cell's coffee table (0.33-0.40 m on an earlier cell's sofa), where no
+controller rose from it: tracking 0.45-0.50 and success 0 from 4.9M to 13.9M env steps on a device host
+(results/layout_cpu/device_native/2026-12-24_armchair_ours), while SUMMON's kitchen chair, 0.13 m behind its edge,
+was risen from (success from 5.7M, 1.00 from 15M). The point moves 0.15 m forward on a coffee table, 0.20 m on a
+sofa, 0.05 m on a kitchen chair (paper/protocol.md row 19)."""
 CPU_CURVE_INTERVAL = 150
 """Iterations between ablation-curve points at the cpu preset (1.2M env steps; ~10 points in an hour-long cell)."""
 
@@ -199,7 +207,8 @@ PRESET_LOOP = {
     # 256 envs and an hour give ~30 windows of 512 steps (one generator update each) against the paper's
     # thousands of envs, too few for the categorical to leave uniform (paper/protocol.md)
     "cpu": {"env": CPU_ENV, "hold_steps": CPU_HOLD_STEPS, "curve_interval": CPU_CURVE_INTERVAL,
-            "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF}},
+            "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF},
+            "prior": {"seat_depth": CPU_SEAT_DEPTH}},
     "paper": {},
 }
 
