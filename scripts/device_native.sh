@@ -36,6 +36,15 @@ for n in "${NAMES[@]}"; do
   if [ -f ".carry/native/$n.tgz" ]; then tar xzf ".carry/native/$n.tgz" -C /tmp/native && say "$n: resuming the carried run"; fi
 done
 
+# Every 60 s each run's folder without its checkpoints (metrics, windows, layouts: a few MB) goes to $OUT: a call
+# killed at its limit (everything of it is killed at once, no trap runs) still returns its curve. The limit is
+# timeout_s or the session's device time left after the machine's start, whichever is less: keep DEADLINE_S inside it.
+( while sleep 60; do for n in "${NAMES[@]}"; do
+    [ -d "/tmp/native/$n" ] && tar czf "$OUT/${n}_progress.tgz.tmp" -C /tmp/native --exclude=checkpoints \
+      --exclude=layout_checkpoints --exclude=tensorboard "$n" 2>/dev/null && mv "$OUT/${n}_progress.tgz.tmp" "$OUT/${n}_progress.tgz"
+  done; done ) &
+SNAP=$!
+
 PIDS=()
 for i in "${!NAMES[@]}"; do
   first=$(( i * SHARE )); last=$(( first + SHARE - 1 ))
@@ -56,7 +65,10 @@ for i in "${!NAMES[@]}"; do
   PIDS+=($!)
 done
 wait "${PIDS[@]}"
+kill "$SNAP" 2>/dev/null
 for n in "${NAMES[@]}"; do
-  python3 -c "import json; d = json.load(open('$OUT/${n}_eval.json')); print('$n: tracking', d['tracking_score'], 'success', d['success_rate'])" 2>&1 | tee -a "$LOG"
+  # track eval writes one record, layout eval a list of them (one per motion)
+  python3 -c "import json; d = json.load(open('$OUT/${n}_eval.json')); rs = d.get('records') or [d]
+for r in rs: print('$n:', r.get('motion', ''), 'tracking', r['tracking_score'], 'success', r.get('success_rate', r.get('success')))" 2>&1 | tee -a "$LOG"
 done
 say "done"
