@@ -10,7 +10,9 @@
 # run folder), NAME_eval.json. Knobs: SET (--set overrides for every run; ARGS must hold no --set of its own, since the last --set
 # of a command line wins), SEED (0), EVAL_RESERVE_S (120), EVAL_ROLLOUTS (16).
 # The call's files (tracked tree + carry) must stay under 64 MiB: with results/ at ~42 MB (Dec 2026) leave the
-# mujoco_studio wheel (viewer only; `import mujoco` and native physics run without it) out of .whl/ for such calls. A run continues where an earlier
+# mujoco_studio wheel (viewer only; `import mujoco` and native physics run without it) out of .whl/ for such calls;
+# with a run's tarball in .carry/native (~11 MB) also carry a mujoco_mjx wheel rebuilt without mujoco/mjx/test_data/
+# (6.3 of its 7.3 MB; pip installs it with --no-deps as it is). A run continues where an earlier
 # call left it when .carry/native/NAME.tgz (that call's NAME.tgz, carried back) exists: the same ARGS resume it.
 set -uo pipefail
 T0=$SECONDS
