@@ -191,7 +191,9 @@ pelvis 0.40 m behind the edge of the Ours cell's coffee table (0.33-0.40 m on an
 controller rose from it: tracking 0.45-0.50 and success 0 from 4.9M to 13.9M env steps on a device host
 (results/layout_cpu/device_native/2026-12-24_armchair_ours), while SUMMON's kitchen chair, 0.13 m behind its edge,
 was risen from (success from 5.7M, 1.00 from 15M). The point moves 0.15 m forward on a coffee table, 0.20 m on a
-sofa, 0.05 m on a kitchen chair (paper/protocol.md row 19)."""
+sofa, 0.05 m on a kitchen chair (paper/protocol.md row 19). Measured on the armchair Ours cell (code 4776614): the
+coffee table was placed 0.19 m further back as intended, tracking 0.463 / success 0 at 8.44M env steps (0.505 / 0
+before): the depth alone did not bring the stand-up."""
 CPU_CURVE_INTERVAL = 150
 """Iterations between ablation-curve points at the cpu preset (1.2M env steps; ~10 points in an hour-long cell)."""
 
