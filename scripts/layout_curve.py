@@ -24,15 +24,13 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if not (args.run / "metrics.jsonl").is_file():
         parser.error(f"{args.run} holds no metrics.jsonl: give a layout run folder (layout train --out)")
-    from inferact.harness.publish import layout_evals
-    from inferact.runs.run_dir import run_caption
-    from inferact.track.tracker import write_eval_curve
+    from inferact.harness.publish import layout_evals, write_layout_curve
 
     evals = layout_evals(args.run)
     if not evals:
         parser.error(f"{args.run} has no evaluation yet: nothing to plot")
     args.out.mkdir(parents=True, exist_ok=True)
-    path = write_eval_curve(evals, args.out, run_caption(args.run))
+    path = write_layout_curve(args.run, args.out)
     print(f"{path}: {len(evals)} points, last {evals[-1]['env_steps']} env steps")
     return 0
 

@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from ablations.variants import VARIANTS
 from inferact.cli import build_parser
 from inferact.harness.suites import PRESETS, TABLE1_METHODS, expand_suite, procedural_suite
 from inferact.layout.config import LayoutConfig, resolve_config, sync_network
@@ -92,7 +93,7 @@ def test_cpu_preset_gives_every_controller_the_same_starts_and_terminations():
     assert CPU_ENV["max_penetration"] == 0.02 and CPU_ENV["first_frame_start_prob"] == 0.25
     envs = {"tracker": track_resolve(TrackConfig(motions=("proc:sit:0.45",), preset="cpu")).env}
     envs.update({v: resolve_config(LayoutConfig(motions=("proc:sit:0.45",), variant=v, preset="cpu"), 32).env
-                 for v in ("full", "plain_rl", "no_contact_gate", "no_pose_prior", "posa_labels")})
+                 for v in VARIANTS})
     for name, env in envs.items():
         assert {k: getattr(env, k) for k in CPU_ENV} == CPU_ENV, name
     for preset in ("smoke", "paper"):  # the other presets keep the paper's rule: no penetration termination
@@ -106,7 +107,7 @@ def test_cpu_preset_rests_the_pelvis_prior_behind_a_seats_front_edge():
     from inferact.layout.config import CPU_SEAT_DEPTH
 
     assert CPU_SEAT_DEPTH == 0.3
-    for v in ("full", "plain_rl", "no_contact_gate", "no_pose_prior", "posa_labels"):
+    for v in VARIANTS:
         assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), variant=v, preset="cpu"), 32).prior.seat_depth == 0.3, v
     for preset in ("smoke", "paper"):
         assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).prior.seat_depth is None

@@ -428,18 +428,27 @@ def layout_evals(run_dir: Path) -> list[dict]:
     return evals
 
 
+def write_layout_curve(run_dir: Path, out_dir: Path) -> Path:
+    """``learning_curve.csv`` / ``.png`` of a layout run folder from :func:`layout_evals`, captioned with the run's
+    own command(s), commit(s) and device."""
+    from inferact.runs.run_dir import run_caption
+    from inferact.track.tracker import write_eval_curve
+
+    return write_eval_curve(layout_evals(run_dir), out_dir, run_caption(run_dir))
+
+
 def write_curve(cell, out_dir: Path) -> Path | None:
     """``learning_curve.csv`` / ``.png`` of a physics cell into ``out_dir`` (None for kinematic SUMMON)."""
     if not cell.method.physics:
         return None
     from inferact.runs.run_dir import run_caption
-    from inferact.track.tracker import write_eval_curve, write_learning_curve
+    from inferact.track.tracker import write_learning_curve
 
-    caption = run_caption(cell.run_dir)  # the cell's own command (SUMMON in physics: not its inner tracker's)
     if cell.method.kind == "layout":
-        return write_eval_curve(layout_evals(cell.run_dir), out_dir, caption)
+        return write_layout_curve(cell.run_dir, out_dir)
     tracker = cell.run_dir / "tracker" if (cell.run_dir / "tracker").is_dir() else cell.run_dir
-    return write_learning_curve(tracker, out_dir=out_dir, caption=caption)
+    # the cell's own command (SUMMON in physics: not its inner tracker's)
+    return write_learning_curve(tracker, out_dir=out_dir, caption=run_caption(cell.run_dir))
 
 
 def copy_run(cell, root: Path, dest: Path) -> Path:
