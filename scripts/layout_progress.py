@@ -10,7 +10,9 @@ used here to say how far the generator's most probable object stands from it:
 Per printed window: env steps, minutes, the most probable object and its probability, its support
 height against the implied one, the distance from its support point (at its placement mean) to the
 implied support point, its heading error, the window's exploring tracking score, contact rate and
-generator return; then the frame value network's contact fraction over time and the final pose priors.
+generator return; with ``--objects K`` (runs whose windows record per-object returns) also the K objects with the
+best mean gated tracking return over the windows since the previous printed one (envs that drew them in
+brackets); then the frame value network's contact fraction over time and the final pose priors.
 """
 
 from __future__ import annotations
@@ -36,17 +38,33 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run", help="a layout run folder (metrics.jsonl, config.json)")
     p.add_argument("--every", type=int, default=10, help="print every N-th window (default 10; the last always)")
+    p.add_argument("--objects", type=int, default=0, metavar="K",
+                   help="also print the K objects with the best mean tracking return per printed block (default 0)")
+    p.add_argument("--min-draws", type=int, default=8,
+                   help="--objects: leave out objects drawn by fewer envs in the block (default 8)")
     args = p.parse_args(argv)
     from inferact.errors import InferactError
 
     try:
-        return _report(Path(args.run), max(1, args.every))
+        return _report(Path(args.run), max(1, args.every), max(0, args.objects), max(1, args.min_draws))
     except InferactError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 
 
-def _report(run: Path, every: int) -> int:
+def _best_objects(block: list[dict], name: str, k: int, min_draws: int) -> str:
+    """The ``k`` objects with the best draw-weighted mean gated tracking return over ``block``'s windows."""
+    total, draws = {}, {}
+    for w in block:
+        counts = w.get("object_windows", {}).get(name, {})
+        for obj, r in w.get("object_track_return", {}).get(name, {}).items():
+            total[obj] = total.get(obj, 0.0) + r * counts.get(obj, 0.0)
+            draws[obj] = draws.get(obj, 0.0) + counts.get(obj, 0.0)
+    means = sorted(((total[o] / draws[o], o) for o in total if draws[o] >= min_draws), reverse=True)[:k]
+    return "  best: " + ", ".join(f"{o} {r:.3f} ({draws[o]:.0f})" for r, o in means) if means else "  best: -"
+
+
+def _report(run: Path, every: int, n_objects: int = 0, min_draws: int = 8) -> int:
     from inferact.errors import InferactError
     from inferact.track.tracker import implied_clip_layout, load_motion_spec
     from inferact.scene.catalogue import load_objects
@@ -73,7 +91,9 @@ def _report(run: Path, every: int) -> int:
     print(f"{len(windows)} windows")
     print(f"{'env steps':>10} {'min':>6} {'top object':18} {'p':>5} {'h (m)':>6} {'d (m)':>6} {'dyaw':>5} "
           f"{'track':>6} {'contact':>7} {'R':>6}")
+    block = []
     for i, w in enumerate(windows):
+        block.append(w)
         if i % every and i != len(windows) - 1:
             continue
         obj, q = w["top_object"][name], w["top_placement"][name]
@@ -84,6 +104,9 @@ def _report(run: Path, every: int) -> int:
         print(f"{w['env_steps']:>10} {w['train_seconds'] / 60:6.1f} {obj:18} {w['top_object_prob'][name]:5.2f} "
               f"{spec.support_height:6.2f} {d:6.2f} {dyaw:5.2f} {score:6.3f} {w['contact_rate'][name]:7.3f} "
               f"{w['generator_return'][name]:6.3f}")
+        if n_objects:
+            print(_best_objects(block, name, n_objects, min_draws))
+        block = []
     fv = [r for r in records if r.get("kind") == "frame_value"]
     if fv:
         picks = fv[:: max(1, len(fv) // 8)] + ([fv[-1]] if len(fv) > 1 else [])

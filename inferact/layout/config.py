@@ -44,6 +44,12 @@ class GeneratorConfig:
     """PPO ratio clip of the generator's surrogate."""
     entropy_coef: float = 0.01
     """Bonus on the categorical's entropy, so the object choice does not collapse before the controller can tell objects apart."""
+    entropy_coef_start: float | None = None
+    """Entropy bonus at env step 0, moved linearly to ``entropy_coef`` over ``entropy_anneal_steps`` env steps and
+    held there: a broad object choice while every object's placement and the controller are still being learned,
+    then the commitment ``entropy_coef`` allows. None: ``entropy_coef`` from the start."""
+    entropy_anneal_steps: int = 0
+    """Env steps of the anneal from ``entropy_coef_start`` to ``entropy_coef`` (0: none)."""
     normalize_advantages: bool = True
     """Divide each window's advantages by their std (PPO's usual unit-std advantages). False: advantages in the
     return's own units, so the categorical's preference follows how much better an object is rather than only
@@ -157,6 +163,10 @@ class LayoutConfig:
         require(len(self.generator.hidden_sizes) >= 1 and len(self.frame_value.hidden_sizes) >= 1,
                 "generator.hidden_sizes and frame_value.hidden_sizes must be non-empty")
         require(self.generator.epochs >= 1 and self.frame_value.steps >= 1, "generator.epochs and frame_value.steps must be >= 1")
+        require(self.generator.entropy_coef >= 0 and (self.generator.entropy_coef_start is None or self.generator.entropy_coef_start >= 0),
+                "generator.entropy_coef and generator.entropy_coef_start must be >= 0")
+        require(isinstance(self.generator.entropy_anneal_steps, int) and self.generator.entropy_anneal_steps >= 0,
+                f"generator.entropy_anneal_steps={self.generator.entropy_anneal_steps!r} must be a whole number of env steps >= 0")
         require(1 <= int(self.generator.baseline_bins) <= 64, f"generator.baseline_bins={self.generator.baseline_bins} must be in 1..64")
         require(0.0 <= self.frame_value.decay <= 1.0, f"frame_value.decay={self.frame_value.decay} must be in [0, 1]")
         require(self.prior.alpha >= 0, f"prior.alpha={self.prior.alpha} is a penalty weight and must be >= 0")

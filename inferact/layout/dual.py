@@ -232,6 +232,17 @@ def baseline_advantages(ret: jax.Array, group: jax.Array, baseline: jax.Array, b
     return adv, new_base.reshape(shape), jnp.maximum(old_set, (n > 0).astype(jnp.float32)).reshape(shape)
 
 
+def object_means(motion_onehot, ids, n_objects: int, values: dict) -> dict:
+    """``object_windows`` (M, N): envs of the window per motion that drew object i in their first slot, and for each
+    (B,) array of ``values`` its mean over those envs (0 where none drew it). Slot ids of -1 (empty) count nowhere."""
+    drew = motion_onehot[:, :, None] * jax.nn.one_hot(ids, n_objects)[:, None, :]
+    count = jnp.sum(drew, axis=0)
+    out = {"object_windows": count}
+    for key, value in values.items():
+        out[key] = jnp.sum(drew * value[:, None, None], axis=0) / jnp.maximum(count, 1.0)
+    return out
+
+
 class DualLoop:
     """The jitted pieces of the generator side for one setup (built once per run)."""
 
@@ -242,7 +253,7 @@ class DualLoop:
         shape, gcfg = st.shape, cfg.generator
         gamma = cfg.ppo.discount
         B, M, L = cfg.ppo.num_envs, len(st.motions), cfg.env.num_slots
-        K = gcfg.baseline_bins
+        K, n_objects = gcfg.baseline_bins, len(st.objects)
         self.gen_opt = gen.optimizer(gcfg)
         self.fv_opt, self._fv_train = fv.make_frame_value_trainer(cfg.frame_value.learning_rate, cfg.frame_value.steps)
         centre, half = jnp.asarray(st.frame.centre), jnp.asarray(st.frame.half_extent)
@@ -286,7 +297,7 @@ class DualLoop:
             fresh, _ = reset_envs(k_reset, k_time, S.window_ids, S.window_u)
             return S.replace(rng=rng, acc=cg.close_episodes(S.acc, gamma, variant.use_contact_gate)), fresh
 
-        def finish_window(S: LayoutState):
+        def finish_window(S: LayoutState, env_steps):
             r_track, acc = cg.window_returns(S.acc, gamma, variant.use_contact_gate)
             q = gen.realise(S.window_u, S.window_motion, centre, half)
             centres_w = S.prior_centres[S.window_motion]
@@ -305,7 +316,8 @@ class DualLoop:
             adv, new_base, new_set = baseline_advantages(ret, S.window_motion * K + S.window_bin, S.baseline, S.baseline_set,
                                                          gcfg.baseline_rate, gcfg.normalize_advantages)
             batch = {"motion": S.window_motion, "ids": S.window_ids, "u": S.window_u, "mask": S.window_mask,
-                     "old_logp": jnp.sum(S.window_logp * S.window_mask, axis=-1), "adv": adv}
+                     "old_logp": jnp.sum(S.window_logp * S.window_mask, axis=-1), "adv": adv,
+                     "entropy_coef": gen.entropy_coef_at(gcfg, env_steps)}
 
             params, opt_state, stats = gen.update(S.gen_params, S.gen_opt, batch, shape, gcfg, self.gen_opt)
             per_motion = lambda x: jnp.sum(onehot * x[:, None], axis=0) / jnp.maximum(n_m, 1.0)  # noqa: E731
@@ -317,6 +329,11 @@ class DualLoop:
                 "contact_rate": jnp.sum(onehot * acc.contact_steps[:, None], 0) / jnp.maximum(jnp.sum(onehot * acc.steps[:, None], 0), 1.0),
                 "episodes": per_motion(acc.episodes),
                 **stats,
+                # per motion and slot-0 object (M, N): how often the window drew it and its mean gated tracking
+                # return and prior penalty there, to see which objects the controller already does well on while
+                # the generator moves (a diagnostic; the update above uses only the per-env returns)
+                **object_means(onehot, S.window_ids[:, 0], n_objects, {"object_track_return": r_track,
+                                                                      "object_prior_penalty": penalty}),
             }
             S = S.replace(gen_params=params, gen_opt=opt_state, baseline=new_base, baseline_set=new_set,
                           started=jnp.zeros((), jnp.int32))
@@ -380,11 +397,19 @@ def _append_jsonl(path: Path, record: dict) -> None:
         f.write(json.dumps(record) + "\n")
 
 
-def _host(record: dict, names: list[str]) -> dict:
+def _host(record: dict, names: list[str], objects: list[str]) -> dict:
+    """A window record on the host: per-motion arrays as {motion: value}, per-(motion, object) ones (the
+    ``object_*`` entries) as {motion: {object: value}} over the objects the window drew."""
     out = {}
-    for k, v in jax.device_get(record).items():
+    record = jax.device_get(record)
+    drawn = np.asarray(record["object_windows"]) > 0 if "object_windows" in record else None
+    for k, v in record.items():
         v = np.asarray(v)
-        out[k] = {n: float(x) for n, x in zip(names, v)} if v.ndim == 1 else float(v)
+        if v.ndim == 2:
+            out[k] = {n: {o: float(x) for o, x, d in zip(objects, row, seen) if d}
+                      for n, row, seen in zip(names, v, drawn)}
+        else:
+            out[k] = {n: float(x) for n, x in zip(names, v)} if v.ndim == 1 else float(v)
     return out
 
 
@@ -461,10 +486,10 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
             timed("frame_value", t0, S, step)
         if int(S.started) and int(S.window_steps) >= cfg.hold_steps:
             t0 = time.perf_counter()
-            S, record = loop.finish_window(S)
+            S, record = loop.finish_window(S, jnp.float32(step * cfg.ppo.batch_size))
             rec = {"kind": "window", "iteration": step, "env_steps": step * cfg.ppo.batch_size,
                    "train_seconds": prior_time["train_seconds"] + time.perf_counter() - start,
-                   **_host(record, names), **outputs.top_objects(S, st)}
+                   **_host(record, names, [o.name for o in st.objects]), **outputs.top_objects(S, st)}
             _append_jsonl(metrics_path, rec)
             bar.set_postfix({"R": f"{np.mean(list(rec['generator_return'].values())):.3f}",
                              "top": f"{next(iter(rec['top_object_prob'].values())):.2f}"})

@@ -139,18 +139,29 @@ def optimizer(config: GeneratorConfig) -> optax.GradientTransformation:
     return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(config.learning_rate))
 
 
+def entropy_coef_at(config: GeneratorConfig, env_steps) -> jax.Array:
+    """The entropy bonus at ``env_steps``: ``entropy_coef_start`` moved linearly to ``entropy_coef`` over
+    ``entropy_anneal_steps``, then ``entropy_coef`` (``entropy_coef`` throughout without a start value)."""
+    if config.entropy_coef_start is None or config.entropy_anneal_steps <= 0:
+        return jnp.asarray(config.entropy_coef, jnp.float32)
+    frac = jnp.clip(jnp.asarray(env_steps, jnp.float32) / config.entropy_anneal_steps, 0.0, 1.0)
+    return jnp.asarray(config.entropy_coef_start + frac * (config.entropy_coef - config.entropy_coef_start), jnp.float32)
+
+
 def surrogate_loss(params: dict, batch: dict, shape: GeneratorShape, config: GeneratorConfig):
     """PPO's clipped surrogate of one window's samples minus the entropy bonus on the object categorical.
 
-    ``batch``: motion (B,), ids (B, L) (-1: empty slot), u (B, L, 3), mask (B, L), old_logp (B,), adv (B,).
-    Returns (loss, stats)."""
+    ``batch``: motion (B,), ids (B, L) (-1: empty slot), u (B, L, 3), mask (B, L), old_logp (B,), adv (B,), and
+    optionally entropy_coef (a scalar, default ``config.entropy_coef``). Returns (loss, stats)."""
     lp = log_prob(params, batch["motion"], jnp.maximum(batch["ids"], 0), batch["u"], shape, config)
     lp = jnp.sum(lp * batch["mask"], axis=-1)
     ratio = jnp.exp(lp - batch["old_logp"])
     adv, eps = batch["adv"], config.clip_epsilon
     surrogate = jnp.minimum(ratio * adv, jnp.clip(ratio, 1 - eps, 1 + eps) * adv)
     ent = jnp.sum(categorical_entropy(params, batch["motion"], shape) * batch["mask"]) / jnp.maximum(jnp.sum(batch["mask"]), 1.0)
-    return -jnp.mean(surrogate) - config.entropy_coef * ent, {"generator/entropy": ent, "generator/ratio": jnp.mean(ratio)}
+    coef = batch.get("entropy_coef", config.entropy_coef)
+    return -jnp.mean(surrogate) - coef * ent, {"generator/entropy": ent, "generator/ratio": jnp.mean(ratio),
+                                                "generator/entropy_coef": jnp.asarray(coef, jnp.float32)}
 
 
 def update(params: dict, opt_state, batch: dict, shape: GeneratorShape, config: GeneratorConfig,
