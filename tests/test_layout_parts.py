@@ -59,6 +59,28 @@ def test_sampling_follows_the_heads():
     np.testing.assert_allclose(logp, gen.log_prob(p, motion, ids, u, SHAPE, CFG), atol=1e-5)
 
 
+def test_per_object_std_samples_and_scores_each_object_with_its_own_spread():
+    cfg = GeneratorConfig(per_object_std=True)
+    p = gen.init_generator(jax.random.PRNGKey(0), SHAPE, cfg)
+    assert p["log_std"].shape == (5, 3)
+    p["object"][-1]["b"] = jnp.zeros(5)
+    p["log_std"] = jnp.array([[-2.0, -2.0, -2.0], [0.0, 0.0, 0.0], [-1.0, -0.5, 0.3], [-3.0, 0.0, -1.0], [0.5, 0.5, 0.5]])
+    motion = jnp.zeros((6000,), jnp.int32)
+    ids, u, logp = gen.sample(p, jax.random.PRNGKey(2), motion, SHAPE, cfg)
+    resid = np.asarray(u - gen.placement_mean(p, motion, ids, SHAPE))
+    first = np.asarray(ids[:, 0])
+    for i in range(5):
+        np.testing.assert_allclose(resid[first == i, 0].std(0), np.exp(np.asarray(p["log_std"][i])), rtol=0.12)
+    np.testing.assert_allclose(logp, gen.log_prob(p, motion, ids, u, SHAPE, cfg), atol=1e-4)
+    # the density of one sample uses its own object's std: scoring it with another object's gives another value
+    moved = p | {"log_std": p["log_std"].at[2].set(p["log_std"][3])}
+    lp, lp_moved = gen.log_prob(p, motion, ids, u, SHAPE, cfg), gen.log_prob(moved, motion, ids, u, SHAPE, cfg)
+    changed = np.asarray(jnp.any(ids == 2, axis=1))
+    assert np.all(np.abs(np.asarray(lp - lp_moved))[changed].max(axis=1) > 1e-3)
+    np.testing.assert_allclose(np.asarray(lp)[~changed], np.asarray(lp_moved)[~changed], atol=1e-5)
+    assert gen.object_log_std(p, cfg, 5).shape == (5, 3) and gen.object_log_std(_params(), CFG, 5).shape == (5, 3)
+
+
 def test_realise_maps_u_into_the_motion_frame():
     frame = gen.placement_frame([np.array([[0.0, 0.0], [2.0, 1.0]]), np.array([[5.0, 5.0], [5.0, 5.1]])], CFG)
     np.testing.assert_allclose(frame.centre, [[1.0, 0.5], [5.0, 5.05]], atol=1e-6)

@@ -27,6 +27,11 @@ class GeneratorConfig:
     """Initial log-std of the placement Gaussian in normalised units: 0 = one half-extent, so the initial
     distribution spreads over the whole region the motion covers (+- 1 sigma spans the box plus margin) and
     yaw has std pi (near-uniform). Every variant starts from it; nothing about contacts or the object enters."""
+    per_object_std: bool = False
+    """False: one learned log-std vector for every object's placement Gaussian (x, y, yaw). True: one per object, so
+    a chair's yaw can narrow on its own draws while yaw-indifferent objects (tables, stools, crates: most of the
+    catalogue) leave theirs wide; with a shared one the yaw std was still 2.6 rad after 4M env steps on armchair and
+    a chair was scored at random headings (paper/protocol.md row 21)."""
     min_log_std: float = -4.0
     """Lower clamp of the learned log-std, so the Gaussian never collapses to a point."""
     placement_margin: float = 0.5

@@ -3,7 +3,8 @@
 Two MLPs (paper: [64, 16] each). The first reads one-hot(motion) ++ one-hot(slot j) and gives the
 logits of the object categorical; the second reads the same plus one-hot(chosen object) and gives
 the mean of a diagonal Gaussian over a normalised placement u = (u_x, u_y, u_yaw) whose log-std is a
-learned, state-independent vector. A placement is realised from u through the motion's
+learned, state-independent vector (one shared by every object, or one per object with
+``GeneratorConfig.per_object_std``). A placement is realised from u through the motion's
 :class:`PlacementFrame` (x = cx + hx u_x, y = cy + hy u_y, yaw = pi u_yaw): an affine map, so the
 placement itself is Gaussian and the PPO ratio (a difference of log-probabilities) is the same in
 either space. Everything here is pure JAX and jittable; parameters are plain dicts of arrays.
@@ -61,7 +62,7 @@ def init_generator(key: jax.Array, shape: GeneratorShape, config: GeneratorConfi
     return {
         "object": _mlp_init(k_obj, [ctx, *hidden, shape.num_objects], out_scale=0.01),
         "placement": _mlp_init(k_place, [ctx + shape.num_objects, *hidden, 3], out_scale=0.01),
-        "log_std": jnp.full((3,), config.init_log_std, jnp.float32),
+        "log_std": jnp.full((shape.num_objects, 3) if config.per_object_std else (3,), config.init_log_std, jnp.float32),
     }
 
 
@@ -98,8 +99,17 @@ def placement_mean(params: dict, motion_ids: jax.Array, object_ids: jax.Array, s
     return mlp_apply(params["placement"], x)
 
 
-def log_std(params: dict, config: GeneratorConfig) -> jax.Array:
-    return jnp.maximum(params["log_std"], config.min_log_std)
+def log_std(params: dict, config: GeneratorConfig, object_ids: jax.Array | None = None) -> jax.Array:
+    """The clamped placement log-std: (3,) when shared; per object (N, 3), or (..., 3) for ``object_ids`` (...)."""
+    ls = jnp.maximum(params["log_std"], config.min_log_std)
+    if ls.ndim == 2 and object_ids is not None:
+        return ls[jnp.maximum(object_ids, 0)]
+    return ls
+
+
+def object_log_std(params: dict, config: GeneratorConfig, num_objects: int) -> np.ndarray:
+    """(N, 3) clamped log-std of each object's placement (the shared vector repeated when there is one)."""
+    return np.broadcast_to(np.asarray(log_std(params, config)), (num_objects, 3))
 
 
 def gaussian_log_prob(u: jax.Array, mean: jax.Array, logstd: jax.Array) -> jax.Array:
@@ -112,7 +122,7 @@ def log_prob(params: dict, motion_ids, object_ids, u, shape: GeneratorShape, con
     """(B, L) log pi_S(i_j, u_j | m, j) = log softmax(logits)[i_j] + log N(u_j; mu(m, j, i_j), sigma)."""
     logp_obj = jax.nn.log_softmax(object_logits(params, motion_ids, shape), axis=-1)
     lp_i = jnp.take_along_axis(logp_obj, jnp.maximum(object_ids, 0)[..., None], axis=-1)[..., 0]
-    lp_q = gaussian_log_prob(u, placement_mean(params, motion_ids, object_ids, shape), log_std(params, config))
+    lp_q = gaussian_log_prob(u, placement_mean(params, motion_ids, object_ids, shape), log_std(params, config, object_ids))
     return lp_i + lp_q
 
 
@@ -128,7 +138,7 @@ def sample(params: dict, key: jax.Array, motion_ids, shape: GeneratorShape, conf
     logits = object_logits(params, motion_ids, shape)
     ids = jax.random.categorical(k_obj, logits, axis=-1).astype(jnp.int32)
     mean = placement_mean(params, motion_ids, ids, shape)
-    u = mean + jnp.exp(log_std(params, config)) * jax.random.normal(k_u, mean.shape)
+    u = mean + jnp.exp(log_std(params, config, ids)) * jax.random.normal(k_u, mean.shape)
     return ids, u, log_prob(params, motion_ids, ids, u, shape, config)
 
 

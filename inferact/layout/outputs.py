@@ -48,21 +48,26 @@ def top_objects(S, st) -> dict:
     slot_ids = jnp.broadcast_to(jnp.asarray(best)[:, None], (len(st.motions), st.config.env.num_slots))
     u = gen.placement_mean(S.gen_params, motions, slot_ids, st.shape)[:, :1]
     q = np.asarray(gen.realise(u, motions, st.frame.centre, st.frame.half_extent))[:, 0]
+    std_u = np.exp(gen.object_log_std(S.gen_params, st.config.generator, len(st.objects)))[best]
+    half = np.asarray(st.frame.half_extent)
     return {"top_object": {n: st.objects[int(best[m])].name for m, n in enumerate(st.names)},
             "top_object_prob": {n: float(np.max(p[m])) for m, n in enumerate(st.names)},
-            "top_placement": {n: [float(v) for v in q[m]] for m, n in enumerate(st.names)}}
+            "top_placement": {n: [float(v) for v in q[m]] for m, n in enumerate(st.names)},
+            # its placement std in metres, metres, radians
+            "top_placement_std": {n: [float(half[m, 0] * std_u[m, 0]), float(half[m, 1] * std_u[m, 1]),
+                                      float(math.pi * std_u[m, 2])] for m, n in enumerate(st.names)}}
 
 
 def generator_distribution(S, st) -> dict:
     """The generator's distribution per motion and slot (see the module docstring)."""
     M, L, N = len(st.motions), st.config.env.num_slots, len(st.objects)
     probs = _probs(S, st)
-    std_u = np.exp(np.asarray(gen.log_std(S.gen_params, st.config.generator)))
+    std_u = np.exp(gen.object_log_std(S.gen_params, st.config.generator, N))
     active = np.asarray(S.active_slots)
     out = {"motions": []}
     for m, name in enumerate(st.names):
         half = st.frame.half_extent[m]
-        std = [float(half[0] * std_u[0]), float(half[1] * std_u[1]), float(math.pi * std_u[2])]
+        std = [[float(half[0] * s[0]), float(half[1] * s[1]), float(math.pi * s[2])] for s in std_u]
         slots = []
         for j in range(L):
             ids = jnp.arange(N, dtype=jnp.int32)
@@ -71,9 +76,11 @@ def generator_distribution(S, st) -> dict:
             u = np.asarray(gen.placement_mean(S.gen_params, motion, slot_ids, st.shape))[:, j]
             q = np.asarray(gen.realise(jnp.asarray(u)[:, None, :], motion, st.frame.centre, st.frame.half_extent))[:, 0]
             objects = [{"object": o.name, "category": o.category, "support_height": o.support_height,
-                        "probability": float(probs[m, j, i]), "placement_mean": [float(v) for v in q[i]]}
+                        "probability": float(probs[m, j, i]), "placement_mean": [float(v) for v in q[i]],
+                        "placement_std": std[i]}
                        for i, o in enumerate(st.objects)]
-            slots.append({"slot": j, "active": bool(j < active[m]), "placement_std": std,
+            # the slot's placement_std: its most probable object's (every object's when the std is shared)
+            slots.append({"slot": j, "active": bool(j < active[m]), "placement_std": std[int(np.argmax(probs[m, j]))],
                           "objects": sorted(objects, key=lambda r: -r["probability"])})
         prior = {"centres": np.asarray(S.prior_centres[m, : int(S.prior_count[m])]).tolist(),
                  "yaw_weight": np.asarray(S.prior_yaw_weight[m, : int(S.prior_count[m])]).tolist()}
@@ -186,7 +193,7 @@ def initial_placement(st) -> list[dict]:
     the motion has ground truth, the distance from that mean to each ground-truth object (metres)."""
     params, shape = gen.initial_generator(st), st.shape
     N = len(st.objects)
-    std_u = np.exp(np.asarray(gen.log_std(params, st.config.generator)))
+    std_u = np.exp(gen.object_log_std(params, st.config.generator, N))[0]  # the same for every object at the start
     out = []
     for m, motion in enumerate(st.motions):
         ids = jnp.arange(N, dtype=jnp.int32)
