@@ -113,6 +113,17 @@ def test_cpu_preset_rests_the_pelvis_prior_behind_a_seats_front_edge():
         assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).prior.seat_depth is None
 
 
+def test_cpu_preset_gives_every_object_its_own_placement_std_and_anneals_the_entropy_bonus():
+    """Row 21: every layout variant of the cpu preset learns one placement log-std per object and starts the entropy
+    bonus at 0.2, down to 0.05 over 5M env steps; smoke and paper keep one shared std and a fixed bonus."""
+    for v in VARIANTS:
+        g = resolve_config(LayoutConfig(motions=("proc:sit:0.45",), variant=v, preset="cpu"), 32).generator
+        assert (g.per_object_std, g.entropy_coef_start, g.entropy_anneal_steps, g.entropy_coef) == (True, 0.2, 5_000_000, 0.05), v
+    for preset in ("smoke", "paper"):
+        g = resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).generator
+        assert not g.per_object_std and g.entropy_coef_start is None, preset
+
+
 def test_multi_object_motion_gets_a_slot_per_pose_cluster():
     from inferact.layout import pose_prior as pp
     from inferact.layout.dual import DualLoop, apply_priors, priors_for

@@ -209,6 +209,17 @@ was risen from (success from 5.7M, 1.00 from 15M). The point moves 0.15 m forwar
 sofa, 0.05 m on a kitchen chair (paper/protocol.md row 19). Measured on the armchair Ours cell (code 4776614): the
 coffee table was placed 0.19 m further back as intended, tracking 0.463 / success 0 at 8.44M env steps (0.505 / 0
 before): the depth alone did not bring the stand-up."""
+CPU_ENTROPY_ANNEAL = (0.2, 5_000_000)
+"""(generator.entropy_coef_start, generator.entropy_anneal_steps) at the cpu preset: the entropy bonus starts at
+0.2 (where the categorical stays near uniform, row 17) and falls linearly to CPU_ENTROPY_COEF over the first 5M env
+steps, so every object is drawn while placements and the controller are young (paper/protocol.md row 21)."""
+CPU_PER_OBJECT_STD = True
+"""generator.per_object_std at the cpu preset: each object's placement Gaussian has its own learned log-std. With
+one shared std the armchair run's yaw std was still 2.6 rad after 4M env steps (every chair scored at random
+headings, the coffee table ahead of every chair throughout); with one per object, on a device host's CPUs (code
+16e9c48, results/layout_cpu/device_native/2026-12-24_armchair_per_object_std): ``chair_high_seat`` p 0.95 at 2.0M env
+steps, placed 0.05 m from the clip's implied support at its heading (0.01 rad), yaw std 0.23 rad
+(paper/protocol.md row 21)."""
 CPU_CURVE_INTERVAL = 150
 """Iterations between ablation-curve points at the cpu preset (1.2M env steps; ~10 points in an hour-long cell)."""
 
@@ -224,7 +235,9 @@ PRESET_LOOP = {
     # 256 envs and an hour give ~30 windows of 512 steps (one generator update each) against the paper's
     # thousands of envs, too few for the categorical to leave uniform (paper/protocol.md)
     "cpu": {"env": CPU_ENV, "hold_steps": CPU_HOLD_STEPS, "curve_interval": CPU_CURVE_INTERVAL,
-            "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF},
+            "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF,
+                          "entropy_coef_start": CPU_ENTROPY_ANNEAL[0], "entropy_anneal_steps": CPU_ENTROPY_ANNEAL[1],
+                          "per_object_std": CPU_PER_OBJECT_STD},
             "prior": {"seat_depth": CPU_SEAT_DEPTH}},
     "paper": {},
 }
