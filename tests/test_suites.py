@@ -224,3 +224,20 @@ def test_seeds_option_picks_the_physics_cells_seeds(tmp_path, capsys):
         assert main(argv + ["--seeds", bad]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and err.startswith("error: --seeds") and fragment in err, err
+
+
+def test_ablation_rebuild_with_every_cell_pending_removes_an_earlier_figure(tmp_path, capsys):
+    """An ablation figure left from cells of an earlier configuration is removed when today's cells are all
+    pending, so the folder never shows their numbers as today's."""
+    from inferact.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("ablation_curves.png", "ablation_curves.csv"):
+        (out / name).write_text("from an earlier configuration")
+    argv = ["suite", "ablation", "--preset", "smoke", "--no-train", "--no-media", "--root", str(tmp_path / "runs"),
+            "--results", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "no curve yet" in printed and printed.count("removed ") == 2
+    assert not (out / "ablation_curves.png").exists() and not (out / "ablation_curves.csv").exists()

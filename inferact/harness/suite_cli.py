@@ -421,6 +421,11 @@ def cmd_suite(args) -> int:
                                     caption=cells_caption("inferact " + " ".join(sys.argv[1:]), drawn))
         else:
             print("no curve yet: every layout run of the ablation is pending (nothing published); no figure written")
+            # a figure left from earlier would show cells of another configuration as if they were today's
+            for old in (results / f"{_stem('ablation_curves', preset.name)}{ext}" for ext in (".png", ".csv")):
+                if old.is_file():
+                    old.unlink()
+                    print(f"removed {old} (its cells are pending under today's configuration)")
     elapsed = time.perf_counter() - started
     for path in outputs:
         print(f"wrote {path}")
