@@ -31,7 +31,7 @@ class GeneratorConfig:
     """False: one learned log-std vector for every object's placement Gaussian (x, y, yaw). True: one per object, so
     a chair's yaw can narrow on its own draws while yaw-indifferent objects (tables, stools, crates: most of the
     catalogue) leave theirs wide; with a shared one the yaw std was still 2.6 rad after 4M env steps on armchair and
-    a chair was scored at random headings (paper/protocol.md row 21)."""
+    every chair was scored at random headings (paper/protocol.md row 21)."""
     min_log_std: float = -4.0
     """Lower clamp of the learned log-std, so the Gaussian never collapses to a point."""
     placement_margin: float = 0.5
@@ -218,8 +218,9 @@ CPU_PER_OBJECT_STD = True
 one shared std the armchair run's yaw std was still 2.6 rad after 4M env steps (every chair scored at random
 headings, the coffee table ahead of every chair throughout); with one per object, on a device host's CPUs (code
 16e9c48, results/layout_cpu/device_native/2026-12-24_armchair_per_object_std): ``chair_high_seat`` p 0.95 at 2.0M env
-steps, placed 0.05 m from the clip's implied support at its heading (0.01 rad), yaw std 0.23 rad
-(paper/protocol.md row 21)."""
+steps, placed 0.05 m from the clip's implied support at its heading (0.01 rad), yaw std 0.23 rad. On chair_mo (the
+Ours cell, code 4aed88d) it still ended on a backless crate (tracking 0.561, success 0), the backless objects ahead on
+mean return from the first million steps (paper/protocol.md row 21)."""
 CPU_CURVE_INTERVAL = 150
 """Iterations between ablation-curve points at the cpu preset (1.2M env steps; ~10 points in an hour-long cell)."""
 
