@@ -89,6 +89,15 @@ def test_realise_maps_u_into_the_motion_frame():
     np.testing.assert_allclose(q[0, 0], [2.5, -0.5, math.pi / 2], atol=1e-5)
 
 
+def test_placement_std_in_metres_and_radians_is_what_realise_does_to_a_step_of_one_std():
+    from inferact.layout.outputs import placement_std_units
+    frame = gen.placement_frame([np.array([[0.0, 0.0], [2.0, 1.0]])], CFG)
+    std_u = np.array([0.1, 0.2, 0.3])
+    q0, q1 = (np.asarray(gen.realise(jnp.asarray(u)[None, None], jnp.array([0]), frame.centre, frame.half_extent))[0, 0]
+              for u in (np.zeros(3), std_u))
+    np.testing.assert_allclose(placement_std_units(frame.half_extent[0], std_u), q1 - q0, atol=1e-5)
+
+
 def test_contact_gate_zeroes_only_episodes_without_contact():
     gamma = 0.9
     # env 0: one episode (3 steps) without contact; env 1: same rewards with contact at step 1

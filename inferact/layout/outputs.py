@@ -40,6 +40,12 @@ def _probs(S, st) -> np.ndarray:
     return np.asarray(jax.nn.softmax(gen.object_logits(S.gen_params, motions, st.shape), axis=-1))
 
 
+def placement_std_units(half_extent, std_u) -> list[float]:
+    """A normalised placement std (x, y, yaw in [-1, 1] units) in metres, metres, radians: the generator
+    realises x and y over the placement region's half extent and yaw over pi."""
+    return [float(half_extent[0] * std_u[0]), float(half_extent[1] * std_u[1]), float(math.pi * std_u[2])]
+
+
 def top_objects(S, st) -> dict:
     """Slot 0's most probable object, its probability and placement mean (x, y, yaw) per motion (for the learning curve)."""
     p = _probs(S, st)[:, 0]
@@ -54,8 +60,7 @@ def top_objects(S, st) -> dict:
             "top_object_prob": {n: float(np.max(p[m])) for m, n in enumerate(st.names)},
             "top_placement": {n: [float(v) for v in q[m]] for m, n in enumerate(st.names)},
             # its placement std in metres, metres, radians
-            "top_placement_std": {n: [float(half[m, 0] * std_u[m, 0]), float(half[m, 1] * std_u[m, 1]),
-                                      float(math.pi * std_u[m, 2])] for m, n in enumerate(st.names)}}
+            "top_placement_std": {n: placement_std_units(half[m], std_u[m]) for m, n in enumerate(st.names)}}
 
 
 def generator_distribution(S, st) -> dict:
@@ -67,7 +72,7 @@ def generator_distribution(S, st) -> dict:
     out = {"motions": []}
     for m, name in enumerate(st.names):
         half = st.frame.half_extent[m]
-        std = [[float(half[0] * s[0]), float(half[1] * s[1]), float(math.pi * s[2])] for s in std_u]
+        std = [placement_std_units(half, s) for s in std_u]
         slots = []
         for j in range(L):
             ids = jnp.arange(N, dtype=jnp.int32)
@@ -203,8 +208,8 @@ def initial_placement(st) -> list[dict]:
         p = np.asarray(jax.nn.softmax(gen.object_logits(params, mids[:1], shape), -1))[0, 0]
         mean_xy = (p[:, None] * q[:, :2]).sum(0)
         half = st.frame.half_extent[m]
-        rec = {"motion": motion.name, "mean_xy": [float(v) for v in mean_xy],
-               "std_xy": [float(half[0] * std_u[0]), float(half[1] * std_u[1])], "std_yaw": float(math.pi * std_u[2]),
+        std = placement_std_units(half, std_u)
+        rec = {"motion": motion.name, "mean_xy": [float(v) for v in mean_xy], "std_xy": std[:2], "std_yaw": std[2],
                "region_centre": st.frame.centre[m].tolist(), "region_half_extent": half.tolist()}
         if motion.layout:
             rec["mean_to_gt_m"] = [float(math.hypot(mean_xy[0] - g.x, mean_xy[1] - g.y)) for g in motion.layout]
