@@ -76,6 +76,27 @@ def test_slim_checkpoint_round_trip_and_refused_for_training(trained, tmp_path):
     assert (tmp_path / "metrics.jsonl").read_text() == '{"kind": "train", "iteration": 9}\n'  # untouched
 
 
+def test_trainable_checkpoint_keeps_critic_and_optimiser_and_training_continues_from_it(trained, tmp_path):
+    _, result = trained
+    full = ckpt.save_checkpoint(tmp_path / "full", result.train_state, CFG, extras={"layout": {"w": np.arange(3.0)}})
+    kept = ckpt.write_trainable_checkpoint(full, tmp_path / "trainable" / full.name)
+    meta = json.loads((kept / "manifest.json").read_text())
+    assert not ckpt.is_slim(kept) and ckpt.check_trainable(kept) == kept and not ckpt.env_state_saved(kept)
+    keys = [e["key"] for e in meta["leaves"]]
+    assert not any(k.startswith(".env_state") for k in keys)  # the clip's reference poses are never published
+    assert any(k.startswith(".opt_state") for k in keys) and any(k.startswith(".value_params") for k in keys)
+    nets, template = _template()
+    loaded = ckpt.load_checkpoint(kept, template, training=True)
+    for name in ("policy_params", "value_params", "opt_state", "normalizer"):
+        for x, y in zip(_leaves(getattr(loaded, name)), _leaves(getattr(result.train_state, name))):
+            assert np.array_equal(x, y), name
+    for x, y in zip(_leaves(loaded.env_state), _leaves(template.env_state)):  # freshly reset envs
+        assert np.array_equal(x, y)
+    assert ckpt.checkpoint_extras(kept) == ("layout",)
+    resumed = train(ENV, CFG.replace(num_timesteps=8 * 8 * 3), checkpoint_dir=tmp_path / "trainable", resume=True)
+    assert int(resumed.train_state.step) == int(result.train_state.step) + 1
+
+
 def test_a_normal_checkpoint_missing_leaves_is_still_an_error(trained, tmp_path):
     folder, _ = trained
     broken = tmp_path / "ckpt_0000000002"
@@ -165,7 +186,7 @@ def fake_physics(cell, summon_cell, train_state, finished=False) -> None:
     _licensed(d / "tracker")
 
 
-def fake_layout(cell, train_state) -> None:
+def fake_layout(cell, train_state, finished=True) -> None:
     mark_cell(cell)
     d = cell.run_dir
     m = cell.motion.name
@@ -181,7 +202,7 @@ def fake_layout(cell, train_state) -> None:
     _json(d / "layouts" / f"{m}.json", {"slots": slots})
     _json(d / "layout.json", {"slots": slots})
     rec = {"motion": m, "tracking_score": 0.6, "success": 1.0, "contact_rate": 0.7, "train_minutes": 1.0, "layout": slots}
-    _json(d / "summary.json", {**rec, "records": [rec], "iteration": 3, "env_steps": 24576, "finished": True})
+    _json(d / "summary.json", {**rec, "records": [rec], "iteration": 3, "env_steps": 24576, "finished": finished})
     _checkpoints(d / "checkpoints", train_state, extras={"layout": {"window": np.arange(3, dtype=np.float32)}})
     _licensed(d)
 
@@ -338,6 +359,73 @@ def test_the_suite_restores_published_cells_and_retrains_a_changed_one(trained, 
     assert [s.name for s in launched] == ["table1/summon_physics/sit_h0.45_s0/s0"]
 
 
+def test_a_trainable_cell_is_restored_as_published_or_continued_with_extend(trained, tmp_path, monkeypatch, capsys):
+    """A budget-stopped cell published --trainable keeps critic and optimiser (not the envs); another machine restores
+    it as published (done), or with --extend as a run of its own that the suite trains for --minutes more. A cell
+    published slim cannot be continued (said so, restored at its budget); a finished one is published slim."""
+    import inferact.harness.devices as devices
+    import inferact.harness.suites as suites
+    from inferact.cli import main
+    from inferact.harness.devices import RunOutcome
+
+    _, result = trained
+    launched = []
+    monkeypatch.setattr(devices, "launch_runs", lambda specs, **callbacks: launched.extend(specs) or
+                        [RunOutcome(s, None, 0, 0.0) for s in specs])
+    root_a, published = tmp_path / "a" / "runs", tmp_path / "results" / "table1_cpu"
+    a = {c.method.name: c for c in expand_suite("table1", "smoke", root=root_a, program=("inferact",))}
+    suites.write_procedural_files([a["summon"].motion])
+    fake_summon(a["summon"])
+    fake_physics(a["summon_physics"], a["summon"], result.train_state, finished=False)
+    fake_layout(a["inferact"], result.train_state, finished=True)
+    for name in ("summon", "summon_physics", "inferact"):
+        publish.publish_cell(a[name], root_a, published, trainable=True)
+    cell_dir = published / "sit_h0.45_s0" / "summon_physics" / "s0"
+    record = json.loads((cell_dir / "record.json").read_text())
+    assert record["trainable"] is True and record["finished"] is False
+    kept = ckpt.latest_checkpoint(cell_dir / "run" / "tracker" / "checkpoints")
+    assert not ckpt.is_slim(kept) and not ckpt.env_state_saved(kept)
+    finished = published / "sit_h0.45_s0" / "inferact" / "s0"
+    assert json.loads((finished / "record.json").read_text())["trainable"] is False
+    assert ckpt.is_slim(ckpt.latest_checkpoint(finished / "run" / "checkpoints"))
+
+    def machine(name):
+        root = tmp_path / name / "runs"
+        shutil.copytree(root_a / "table1" / "motions", root / "table1" / "motions")
+        return root, {c.method.name: c for c in expand_suite("table1", "smoke", root=root, program=("inferact",))}
+
+    def suite(root, *extra):
+        return main(["suite", "table1", "--preset", "smoke", "--methods", "summon_physics", "--root", str(root),
+                     "--results", str(root.parent / "out"), "--publish", str(published), "--no-media", *extra])
+
+    root_b, b = machine("b")
+    assert suite(root_b, "--minutes", "5") == 0  # not asked to extend: restored as published, not trained
+    assert launched == [] and "published: table1/summon_physics/sit_h0.45_s0/s0" in capsys.readouterr().out
+    assert suite(root_b, "--extend") != 0
+    assert "--extend continues published cells for --minutes more" in capsys.readouterr().err
+    root_c, c = machine("c")
+    assert suite(root_c, "--extend", "--minutes", "5") == 0
+    out = capsys.readouterr().out
+    assert "table1/summon_physics/sit_h0.45_s0/s0: continues from its published checkpoint" in out
+    assert [s.name for s in launched] == ["table1/summon_physics/sit_h0.45_s0/s0"]
+    assert launched[0].command[-2:] == ("--minutes", "5")
+    run = c["summon_physics"].run_dir
+    assert not (run / "published.json").exists() and publish.holds_own_run(c["summon_physics"])
+    assert ckpt.check_trainable(ckpt.latest_checkpoint(run / "tracker" / "checkpoints"))
+    # its (here: untouched) run is published again, trainable
+    assert json.loads((cell_dir / "record.json").read_text())["trainable"] is True
+
+    # published slim: --extend says it cannot continue and restores it at its budget
+    publish.publish_cell(a["summon_physics"], root_a, published)
+    launched.clear()
+    root_d, _ = machine("d")
+    assert suite(root_d, "--extend", "--minutes", "5") == 0
+    assert "cannot continue (published with an evaluation-only checkpoint" in capsys.readouterr().out and launched == []
+    # the machine that trained it publishes it again, trainable, on a --trainable rebuild
+    assert suite(root_a, "--no-train", "--trainable") == 0
+    assert json.loads((cell_dir / "record.json").read_text())["trainable"] is True
+
+
 def test_paper_cells_publish_into_results_table1_paper_and_name_their_cards(trained, tmp_path, monkeypatch, capsys):
     """The paper preset publishes and restores by default in results/table1_paper (as cpu in results/table1_cpu);
     a cell continued over two lent GPUs names both cards; a --no-train rebuild on a CPU restores the GPU's cells
@@ -421,6 +509,30 @@ def test_a_restored_layout_run_loads_its_controller(layout_smoke_run, tmp_path):
     assert all(np.array_equal(x, y) for x, y in zip(_leaves(params.policy), _leaves(trained_params.policy)))
     assert all(np.array_equal(x, y) for x, y in zip(_leaves(params.normalizer), _leaves(trained_params.normalizer)))
     assert layouts == trained_layouts and names == ["sit_h0.45_s0"]
+
+
+@pytest.mark.slow
+def test_a_budget_stopped_layout_cell_continues_on_another_machine(tmp_path):
+    """A real (smoke) layout cell stopped by --minutes, published --trainable, continues under another root with
+    --extend: more env steps, both segments in its record, its curve extended, and published trainable again."""
+    from inferact.cli import main
+
+    published = tmp_path / "results"
+    argv = lambda root, *extra: ["suite", "table1", "--preset", "smoke", "--methods", "inferact", "--root", str(root),  # noqa: E731
+                                 "--results", str(root.parent / "out"), "--publish", str(published), "--no-media", *extra]
+    assert main(argv(tmp_path / "a" / "runs", "--minutes", "0.02", "--trainable")) == 0
+    cell = published / "sit_h0.45_s0" / "inferact" / "s0"
+    first = json.loads((cell / "record.json").read_text())
+    assert first["finished"] is False and first["trainable"] is True
+    shutil.rmtree(tmp_path / "a")  # a fresh machine has only what was published
+    assert main(argv(tmp_path / "b" / "runs", "--minutes", "0.02", "--extend")) == 0
+    second = json.loads((cell / "record.json").read_text())
+    assert second["env_steps"] > first["env_steps"] and second["trainable"] is True
+    assert set(first["commits"]) <= set(second["commits"]) and second["train_minutes"] > first["train_minutes"]
+    meta = json.loads((cell / "run" / "meta.json").read_text())
+    assert [s["status"] for s in meta["segments"]] == ["stopped", "stopped"], meta["segments"]
+    rows = (cell / "learning_curve.csv").read_text().splitlines()
+    assert rows[-1].startswith(f"{second['env_steps']},")
 
 
 def test_the_controller_of_a_summon_physics_run_is_its_tracker(tmp_path):

@@ -14,7 +14,11 @@ paper), small enough to commit:
 ``learning_curve.csv``  tracking score and success vs env steps and training minutes (+ ``.png``), physics cells;
 ``run/``                a slim copy of the run folder that re-evaluates, renders and exports it: every small JSON /
                         CSV / JSONL file and the latest checkpoint, slimmed (the policy, the observation normaliser,
-                        the step and the extras; :func:`inferact.rl.checkpoint.write_slim_checkpoint`).
+                        the step and the extras; :func:`inferact.rl.checkpoint.write_slim_checkpoint`); or, for a
+                        cell stopped at its ``--minutes`` budget and published ``trainable`` (``suite --trainable``),
+                        the latest checkpoint whole but for its envs' state
+                        (:func:`inferact.rl.checkpoint.write_trainable_checkpoint`, about 4x larger), from which
+                        ``suite --extend`` continues the cell on any machine.
 
 Never copied: logs, images, videos, recordings, trajectories and TensorBoard events (some of them draw the licensed
 motion data, which must never be committed), nor the older checkpoints.
@@ -22,8 +26,12 @@ motion data, which must never be committed), nor the older checkpoints.
 A suite whose cell has a published record of the same configuration restores ``run/`` into the cell's run folder
 instead of training it, and leaves ``published.json`` there: the marker :func:`inferact.harness.suites.check_cell`
 takes for "done". A cell's run folder that holds a run of its own is never replaced (on the machine that trained
-it, the full run stays authoritative and resumes as before). A published checkpoint cannot continue training, so
-a cell published at its budget stays at that budget wherever it is restored.
+it, the full run stays authoritative and resumes as before). A slim published checkpoint cannot continue training,
+so a cell published with one stays at its budget wherever it is restored. A trainable one is restored as published
+too, unless the suite is asked to ``--extend``: then it is restored as a run of the cell's own (no marker), which the
+suite resumes for ``--minutes`` more and publishes again, every segment's commit, machine and minutes in its record.
+A continuation starts on freshly reset envs (their state holds the clip's reference poses and is never published);
+every schedule counts env steps, so otherwise it follows the run one longer budget would have given.
 
 Identities are compared machine-independently (:func:`portable_identity`): the clips' paths, the suite root and the
 cell's own ``--out`` differ between machines and suites, the rest of the command does not; so the ablation's
@@ -281,6 +289,14 @@ def superseded_note(cell, root: Path, results_dir: Path) -> str | None:
             + "); not counted until rerun")
 
 
+def can_continue(cell, root: Path, results_dir: Path) -> bool:
+    """Whether the cell's own published record is of its configuration, stopped at its budget (not finished) and
+    holds a trainable checkpoint, so that ``suite --extend`` can continue it here."""
+    own = matching_record(cell, root, results_dir)
+    record = _read(own / RECORD) if own == published_dir(cell, results_dir) else None
+    return bool(record) and record.get("trainable") is True and record.get("finished") is False
+
+
 def is_restored(cell) -> bool:
     """Whether the cell's run folder is a restored published run of the cell's current configuration."""
     marker = _read(cell.run_dir / MARKER)
@@ -451,8 +467,9 @@ def write_curve(cell, out_dir: Path) -> Path | None:
     return write_learning_curve(tracker, out_dir=out_dir, caption=run_caption(cell.run_dir))
 
 
-def copy_run(cell, root: Path, dest: Path) -> Path:
-    """The slim copy of the cell's run folder (see the module docstring) at ``dest``; JSON files made portable."""
+def copy_run(cell, root: Path, dest: Path, trainable: bool = False) -> Path:
+    """The slim copy of the cell's run folder (see the module docstring) at ``dest``; JSON files made portable.
+    ``trainable``: its latest checkpoint keeps critic and optimiser (:func:`~inferact.rl.checkpoint.write_trainable_checkpoint`)."""
     src, identity = cell.run_dir, cell.identity()
     for top, dirs, files in os.walk(src):
         here = Path(top)
@@ -478,7 +495,8 @@ def copy_run(cell, root: Path, dest: Path) -> Path:
             latest = ckpt.latest_checkpoint(here / "checkpoints")
             if latest is not None:
                 (dest / rel / "checkpoints").mkdir(parents=True, exist_ok=True)
-                ckpt.write_slim_checkpoint(latest, dest / rel / "checkpoints" / latest.name)
+                write = ckpt.write_trainable_checkpoint if trainable else ckpt.write_slim_checkpoint
+                write(latest, dest / rel / "checkpoints" / latest.name)
     return dest
 
 
@@ -505,11 +523,13 @@ def _temporary_dir(dest: Path) -> Path:
     return tmp
 
 
-def publish_cell(cell, root: Path, results_dir: Path) -> Path:
+def publish_cell(cell, root: Path, results_dir: Path, trainable: bool = False) -> Path:
     """Publish a finished or budget-stopped cell's run folder into ``<results>/<motion>/<method>/s<seed>/``.
 
-    The folder is built under a temporary sibling name and then replaces the old one, so a reader never sees a
-    half-published cell; returns its path."""
+    ``trainable``: a budget-stopped physics cell keeps a checkpoint that training continues from (``suite
+    --extend``); a finished one, which has nothing left to train, is published slim either way. The folder is built
+    under a temporary sibling name and then replaces the old one, so a reader never sees a half-published cell;
+    returns its path."""
     if not cell.summary_path.is_file():
         raise InferactError(f"{cell.name} has no {cell.summary_path.name}; only a finished (or budget-stopped) run is published")
     dest = published_dir(cell, results_dir)
@@ -517,7 +537,8 @@ def publish_cell(cell, root: Path, results_dir: Path) -> Path:
     try:
         layout = _layout_of(cell, cell.run_dir, _read(cell.summary_path) or {})
         record = cell_record(cell, root, layout)
-        copy_run(cell, root, tmp / RUN)
+        record["trainable"] = bool(trainable and cell.method.physics and not record["finished"])
+        copy_run(cell, root, tmp / RUN, trainable=record["trainable"])
         atomic_write_json(tmp / "layout.json", {"slots": _slots(layout)})
         write_curve(cell, tmp)
         atomic_write_json(tmp / RECORD, record)  # last, as every summary: a folder with it is complete
@@ -542,9 +563,11 @@ def copy_run_local(source: Path, dest: Path, identity: dict, root: Path) -> None
             shutil.copyfile(path, out)
 
 
-def restore_cell(cell, root: Path, results_dir: Path) -> Path:
+def restore_cell(cell, root: Path, results_dir: Path, to_continue: bool = False) -> Path:
     """Copy the matching published ``run/`` into the cell's run folder (paths made local again), with this
-    cell's ``cell.json`` and the :data:`MARKER`; the folder is replaced whole. Returns the record folder used."""
+    cell's ``cell.json`` and the :data:`MARKER`; the folder is replaced whole. Returns the record folder used.
+    ``to_continue`` (a trainable record, see :func:`can_continue`): no marker, so the folder is a run of the cell's
+    own, which the suite resumes and publishes again."""
     source = matching_record(cell, root, results_dir)
     if source is None:
         raise InferactError(f"{cell.name} has no published record of its configuration in {results_dir}")
@@ -555,9 +578,10 @@ def restore_cell(cell, root: Path, results_dir: Path) -> Path:
         copy_run_local(source / RUN, tmp, identity, root)
         atomic_write_json(tmp / "cell.json", identity)
         record = _read(source / RECORD) or {}
-        atomic_write_json(tmp / MARKER, {"identity": record.get("identity"), "config_digest": record.get("config_digest"),
-                                         "restored_as": cell.name,
-                                         "source": str(source), "record_sha256": _sha256(source / RECORD)})
+        if not to_continue:
+            atomic_write_json(tmp / MARKER, {"identity": record.get("identity"), "config_digest": record.get("config_digest"),
+                                             "restored_as": cell.name,
+                                             "source": str(source), "record_sha256": _sha256(source / RECORD)})
         _replace_dir(tmp, dest)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -567,15 +591,29 @@ def restore_cell(cell, root: Path, results_dir: Path) -> Path:
 
 # ---- the suite's two steps --------------------------------------------------------------------------------------
 
-def restore_published(cells, root: Path, results_dir: Path, training: bool = True) -> list:
+def restore_published(cells, root: Path, results_dir: Path, training: bool = True, extend: bool = False) -> list:
     """Before any run: restore every cell that has no run of its own here and a published record of its
     configuration (again when the record changed since it was restored); report a record of another configuration.
-    A restored copy of another configuration is removed, so the cell trains afresh. Returns the cells restored."""
+    A restored copy of another configuration is removed, so the cell trains afresh. ``extend``: a cell that
+    :func:`can_continue` is restored as a run of its own instead (a restored copy of it replaced), which the suite
+    then trains further. Returns the cells restored."""
     restored = []
     for cell in cells:
         if holds_own_run(cell):
             continue  # the machine that trained it keeps its full run (finished, or resumed by the suite)
         source = matching_record(cell, root, results_dir)
+        if source is not None and extend:
+            if can_continue(cell, root, results_dir):
+                restore_cell(cell, root, results_dir, to_continue=True)
+                record = _read(source / RECORD) or {}
+                print(f"{cell.name}: continues from its published checkpoint ({(record.get('env_steps') or 0) / 1e6:.2f}M "
+                      f"env steps, {record.get('train_minutes') or 0:.1f} min so far)")
+                restored.append(cell)
+                continue
+            record = _read(source / RECORD) or {}
+            if record.get("finished") is False and cell.method.physics:
+                print(f"{cell.name}: cannot continue (published with an evaluation-only checkpoint; publish it with "
+                      "--trainable from the machine that trained it, or train it afresh); restored at its budget")
         if source is not None:
             marker = _read(cell.run_dir / MARKER) or {}
             if not is_restored(cell) or marker.get("record_sha256") != _sha256(source / RECORD):
@@ -590,19 +628,30 @@ def restore_published(cells, root: Path, results_dir: Path, training: bool = Tru
     return restored
 
 
-def publish_finished(cells, ran: set[str], root: Path, results_dir: Path, is_done) -> list[tuple[str, str]]:
+def _wants_trainable_copy(cell, root: Path, results_dir: Path) -> bool:
+    """A budget-stopped run of the cell's own here whose matching published record holds only a slim checkpoint."""
+    record = _read(published_dir(cell, results_dir) / RECORD) or {}
+    return cell.method.physics and holds_own_run(cell) and published_state(cell, root, results_dir) == MATCH \
+        and record.get("finished") is False and record.get("trainable") is not True
+
+
+def publish_finished(cells, ran: set[str], root: Path, results_dir: Path, is_done,
+                     trainable: bool = False) -> list[tuple[str, str]]:
     """After the runs: publish every cell of ``ran`` (names of runs that exited ok) whose run folder has its summary
     (finished, or stopped by ``--minutes``), and every cell finished here before whose record is missing or of
-    another configuration. Restored cells are never published back; ``is_done(cell)`` says whether a cell's run is
-    done (the suites' check, passed in: this module sits below the suites). Returns (name, error) of those that failed."""
+    another configuration; ``trainable``: budget-stopped cells keep a checkpoint to continue from, and one published
+    slim before is published again that way. Restored cells are never published back; ``is_done(cell)`` says whether
+    a cell's run is done (the suites' check, passed in: this module sits below the suites). Returns (name, error) of
+    those that failed."""
     failed = []
     for cell in cells:
         if not cell.summary_path.is_file() or (cell.run_dir / MARKER).is_file():
             continue
-        if cell.name not in ran and not (is_done(cell) and published_state(cell, root, results_dir) != MATCH):
+        again = trainable and _wants_trainable_copy(cell, root, results_dir)
+        if cell.name not in ran and not again and not (is_done(cell) and published_state(cell, root, results_dir) != MATCH):
             continue
         try:
-            dest = publish_cell(cell, root, results_dir)
+            dest = publish_cell(cell, root, results_dir, trainable=trainable)
         except (InferactError, OSError, ValueError, KeyError) as exc:  # one bad folder does not lose the others
             print(f"publish {cell.name} failed: {exc}")
             failed.append((cell.name, str(exc)))

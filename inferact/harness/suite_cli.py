@@ -336,6 +336,10 @@ def cmd_suite(args) -> int:
         raise InferactError("--publish DIR and --no-publish contradict each other; pass one of them")
     if args.no_train and args.minutes is not None:
         raise InferactError("--minutes is a training budget and --no-train trains nothing; pass one of them")
+    if args.extend and (args.minutes is None or args.no_train):
+        raise InferactError("--extend continues published cells for --minutes more; pass --minutes N (and not --no-train)")
+    if (args.extend or args.trainable) and (args.no_publish or publish_dir(args) is None):
+        raise InferactError("--extend and --trainable work on published cells; pass --publish DIR (smoke publishes nowhere by default)")
     if args.curve_interval is not None and not args.curve_interval >= 1:
         raise InferactError(f"--curve-interval must be >= 1 iteration, got {args.curve_interval}")
     from inferact.harness.executors import ExecutorConfig
@@ -366,7 +370,7 @@ def cmd_suite(args) -> int:
         if published is not None:
             from inferact.harness.publish import publish_finished, restore_published
 
-            restore_published(cells + proc_cells, root, published, training=not args.no_train)
+            restore_published(cells + proc_cells, root, published, training=not args.no_train, extend=args.extend)
         if args.no_train:
             ran, failed = [], []
             for cell in cells + proc_cells:
@@ -376,8 +380,8 @@ def cmd_suite(args) -> int:
         else:
             ran, failed = run_cells(cells + proc_cells, program, args.minutes, args.curve_interval, executor)
         ran_names = {o.spec.name for o in ran}
-        publish_failed = publish_finished(cells + proc_cells, ran_names, root, published,
-                                          lambda cell: check_cell(cell).done) if published is not None else []
+        publish_failed = publish_finished(cells + proc_cells, ran_names, root, published, lambda cell: check_cell(cell).done,
+                                          trainable=args.trainable or args.extend) if published is not None else []
         readable, pending = table_cells(cells + proc_cells, ran_names | {o.spec.name for o in failed}, args.no_train,
                                         published, root)
         media_failed = [] if args.no_media else run_media_jobs(readable, program, *preset.media_size, executor=executor)
@@ -541,6 +545,14 @@ def register(sub) -> None:
                             "restore the cells published there instead of training them (default: results/table1_cpu "
                             "for --preset cpu, results/table1_paper for paper, none for smoke)")
         t.add_argument("--no-publish", action="store_true", help="neither publish nor restore published cells")
+        t.add_argument("--trainable", action="store_true",
+                       help="publish each budget-stopped physics cell with a checkpoint training continues from (critic "
+                            "and optimiser kept, the envs' state not: about 10 MB instead of 2.5), so that a later call on "
+                            "any machine can --extend it; a cell trained here and published slim before is published again")
+        t.add_argument("--extend", action="store_true",
+                       help="continue every selected cell published --trainable at its budget for --minutes more (from "
+                            "its checkpoint, on freshly reset envs; its schedules count env steps) and publish it again "
+                            "with every segment's commit and minutes; implies --trainable")
         t.add_argument("--no-train", action="store_true",
                        help="train nothing: tables and media from the finished and published cells only, every other "
                             "cell pending")

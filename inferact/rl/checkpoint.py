@@ -137,18 +137,13 @@ def _under(key: str, prefixes) -> bool:
     return any(key == p or key.startswith(p + ".") or key.startswith(p + "[") for p in prefixes)
 
 
-def write_slim_checkpoint(src: str | Path, dest: str | Path) -> Path:
-    """Write checkpoint ``src`` as the evaluation-only checkpoint folder ``dest``; returns ``dest``.
-
-    Kept: the policy parameters, the observation normaliser, the step (and the episode counters and rng, a few
-    bytes) and every extra (a layout run's generator state); dropped: :data:`SLIM_DROPPED`. Works on the files
-    alone (no template, no env), so a suite can publish a run without building it; written under a
-    temporary name and renamed, as every checkpoint is.
-    """
-    src, dest = Path(src), Path(dest)
+def _write_subset(src: Path, dest: Path, dropped: tuple[str, ...], manifest: dict) -> Path:
+    """Checkpoint ``src`` without the train-state leaves under ``dropped`` (every extra kept) at ``dest``, its
+    manifest updated with ``manifest``; works on the files alone and is written under a temporary name and renamed,
+    as every checkpoint is."""
     verify_checkpoint(src)
     meta = _read_manifest(src)
-    kept = [e for e in meta["leaves"] if not _under(e["key"], SLIM_DROPPED)]
+    kept = [e for e in meta["leaves"] if not _under(e["key"], dropped)]
     tmp = dest.with_name(f".tmp_{dest.name}_{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     try:
@@ -157,8 +152,7 @@ def write_slim_checkpoint(src: str | Path, dest: str | Path) -> Path:
             np.savez(tmp / "state.npz", **{e["name"]: stored[e["name"]] for e in kept})
         for name in ("config.json", *(f"{extra}.npz" for extra in meta.get("extras", {}))):
             shutil.copyfile(src / name, tmp / name)
-        slim = {**meta, "leaves": kept, "env_state_saved": False, "slim": True, "slim_dropped": list(SLIM_DROPPED)}
-        (tmp / "manifest.json").write_text(json.dumps(slim, indent=1))
+        (tmp / "manifest.json").write_text(json.dumps({**meta, "leaves": kept, **manifest}, indent=1))
         if dest.exists():
             _remove(dest)
         os.replace(tmp, dest)
@@ -166,6 +160,27 @@ def write_slim_checkpoint(src: str | Path, dest: str | Path) -> Path:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return dest
+
+
+def write_slim_checkpoint(src: str | Path, dest: str | Path) -> Path:
+    """Write checkpoint ``src`` as the evaluation-only checkpoint folder ``dest``; returns ``dest``.
+
+    Kept: the policy parameters, the observation normaliser, the step (and the episode counters and rng, a few
+    bytes) and every extra (a layout run's generator state); dropped: :data:`SLIM_DROPPED`. Works on the files
+    alone (no template, no env), so a suite can publish a run without building it.
+    """
+    return _write_subset(Path(src), Path(dest), SLIM_DROPPED,
+                         {"env_state_saved": False, "slim": True, "slim_dropped": list(SLIM_DROPPED)})
+
+
+def write_trainable_checkpoint(src: str | Path, dest: str | Path) -> Path:
+    """Write checkpoint ``src`` without its envs' state at ``dest``: policy, critic, optimiser, normaliser, rng and
+    every extra, so training continues from it (on freshly reset envs, as after ``ppo.checkpoint_env_state=false``).
+
+    The envs' state is left out because it holds the reference poses of the clip being tracked (licensed motion
+    data is never published); it is also the only part a continuation can rebuild. About 4x a slim checkpoint.
+    """
+    return _write_subset(Path(src), Path(dest), (_ENV_PREFIX,), {"env_state_saved": False})
 
 
 def is_slim(path: str | Path) -> bool:
