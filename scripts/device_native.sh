@@ -14,7 +14,9 @@
 # with a run's tarball in .carry/native (~11 MB) also carry a mujoco_mjx wheel rebuilt without mujoco/mjx/test_data/
 # (6.3 of its 7.3 MB; pip installs it with --no-deps as it is). With results/ at ~44.5 MB (late Dec 2026) a resumed
 # layout call did not fit even so: that wheel, .data cut to one clip and the 10.3 MB tarball without tensorboard/
-# came to 64.5 MiB, so such a call needs ~0.5 MB more taken out first. A run continues where an earlier
+# came to 64.5 MiB, so such a call needs ~0.5 MB more taken out first. Since the trainable Table 1 cells (three of
+# ~10 MB, suite --trainable) the tracked tree alone is ~70 MB: no device call fits from this checkout until results/
+# sheds that much (e.g. a finished cell republished slim, or diagnostic runs' checkpoints removed). A run continues where an earlier
 # call left it when .carry/native/NAME.tgz (that call's NAME.tgz, carried back) exists: the same ARGS resume it.
 set -uo pipefail
 T0=$SECONDS
