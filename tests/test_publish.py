@@ -303,25 +303,44 @@ def _suite(root: Path, results: Path, published: Path, *extra) -> list[str]:
             str(results), "--publish", str(published), "--no-media", *extra]
 
 
-def test_the_suite_restores_published_cells_and_retrains_a_changed_one(trained, tmp_path, monkeypatch, capsys):
-    import dataclasses
-
+def _fake_launches(monkeypatch) -> list:
+    """The suite's launches, recorded and reported ok instead of run."""
     import inferact.harness.devices as devices
-    import inferact.harness.suites as suites
-    from inferact.cli import main
     from inferact.harness.devices import RunOutcome
 
-    _, result = trained
     launched = []
     monkeypatch.setattr(devices, "launch_runs", lambda specs, **callbacks: launched.extend(specs) or
                         [RunOutcome(s, None, 0, 0.0) for s in specs])
-    root_a, published = tmp_path / "a" / "runs", tmp_path / "results" / "table1_cpu"
-    cells_a = {c.method.name: c for c in expand_suite("table1", "smoke", root=root_a, program=("inferact",))}
-    suites.write_procedural_files([cells_a["summon"].motion])
-    fake_summon(cells_a["summon"])
-    fake_physics(cells_a["summon_physics"], cells_a["summon"], result.train_state, finished=True)
-    for name in ("summon", "summon_physics"):
-        publish.publish_cell(cells_a[name], root_a, published)
+    return launched
+
+
+def _published_smoke_cells(tmp_path: Path, train_state, finished: bool, layout: bool = False, trainable: bool = False):
+    """Machine A's smoke SUMMON and SUMMON in physics cells (and a finished layout cell), published into
+    results/table1_cpu: (root, published folder, cells by method)."""
+    import inferact.harness.suites as suites
+
+    root, published = tmp_path / "a" / "runs", tmp_path / "results" / "table1_cpu"
+    cells = {c.method.name: c for c in expand_suite("table1", "smoke", root=root, program=("inferact",))}
+    suites.write_procedural_files([cells["summon"].motion])
+    fake_summon(cells["summon"])
+    fake_physics(cells["summon_physics"], cells["summon"], train_state, finished=finished)
+    names = ["summon", "summon_physics"]
+    if layout:
+        fake_layout(cells["inferact"], train_state, finished=True)
+        names.append("inferact")
+    for name in names:
+        publish.publish_cell(cells[name], root, published, trainable=trainable)
+    return root, published, cells
+
+
+def test_the_suite_restores_published_cells_and_retrains_a_changed_one(trained, tmp_path, monkeypatch, capsys):
+    import dataclasses
+
+    import inferact.harness.suites as suites
+    from inferact.cli import main
+
+    launched = _fake_launches(monkeypatch)
+    root_a, published, cells_a = _published_smoke_cells(tmp_path, trained[1].train_state, finished=True)
     # machine B has the same procedural motion file (a clone copies nothing of runs/)
     root_b = tmp_path / "b" / "runs"
     shutil.copytree(root_a / "table1" / "motions", root_b / "table1" / "motions")
@@ -363,23 +382,11 @@ def test_a_trainable_cell_is_restored_as_published_or_continued_with_extend(trai
     """A budget-stopped cell published --trainable keeps critic and optimiser (not the envs); another machine restores
     it as published (done), or with --extend as a run of its own that the suite trains for --minutes more. A cell
     published slim cannot be continued (said so, restored at its budget); a finished one is published slim."""
-    import inferact.harness.devices as devices
-    import inferact.harness.suites as suites
     from inferact.cli import main
-    from inferact.harness.devices import RunOutcome
 
-    _, result = trained
-    launched = []
-    monkeypatch.setattr(devices, "launch_runs", lambda specs, **callbacks: launched.extend(specs) or
-                        [RunOutcome(s, None, 0, 0.0) for s in specs])
-    root_a, published = tmp_path / "a" / "runs", tmp_path / "results" / "table1_cpu"
-    a = {c.method.name: c for c in expand_suite("table1", "smoke", root=root_a, program=("inferact",))}
-    suites.write_procedural_files([a["summon"].motion])
-    fake_summon(a["summon"])
-    fake_physics(a["summon_physics"], a["summon"], result.train_state, finished=False)
-    fake_layout(a["inferact"], result.train_state, finished=True)
-    for name in ("summon", "summon_physics", "inferact"):
-        publish.publish_cell(a[name], root_a, published, trainable=True)
+    launched = _fake_launches(monkeypatch)
+    root_a, published, a = _published_smoke_cells(tmp_path, trained[1].train_state, finished=False, layout=True,
+                                                  trainable=True)
     cell_dir = published / "sit_h0.45_s0" / "summon_physics" / "s0"
     record = json.loads((cell_dir / "record.json").read_text())
     assert record["trainable"] is True and record["finished"] is False
