@@ -428,9 +428,51 @@ def test_a_trainable_cell_is_restored_as_published_or_continued_with_extend(trai
     root_d, _ = machine("d")
     assert suite(root_d, "--extend", "--minutes", "5") == 0
     assert "cannot continue (published with an evaluation-only checkpoint" in capsys.readouterr().out and launched == []
+    # a later call's checkpoint (interrupted before its summary) is not republished: the numbers are the older run's
+    ts = trained[1].train_state
+    tracker_ckpts = a["summon_physics"].run_dir / "tracker" / "checkpoints"
+    later = ckpt.save_checkpoint(tracker_ckpts, ts.replace(step=ts.step * 0 + 4), CFG)
+    assert suite(root_a, "--no-train", "--trainable") == 0
+    assert json.loads((cell_dir / "record.json").read_text())["trainable"] is False
+    shutil.rmtree(later)
     # the machine that trained it publishes it again, trainable, on a --trainable rebuild
     assert suite(root_a, "--no-train", "--trainable") == 0
     assert json.loads((cell_dir / "record.json").read_text())["trainable"] is True
+    capsys.readouterr()
+    # the record went on elsewhere: this machine's run, now behind it, is moved aside and the record restored
+    record = json.loads((cell_dir / "record.json").read_text())
+    (cell_dir / "record.json").write_text(json.dumps({**record, "env_steps": 10_000}))
+    assert suite(root_a, "--no-train") == 0
+    assert "its published record is ahead of this folder's run (0.01M against 0.00M env steps)" in capsys.readouterr().out
+    assert a["summon_physics"].run_dir.with_name("s0.behind_192").is_dir()
+    assert check_cell(a["summon_physics"]).reason == "published"
+    # a changed configuration under --extend: refused before anything trains (training afresh would replace the record)
+    import dataclasses
+
+    import inferact.harness.suites as suites
+
+    smoke = suites.PRESETS["smoke"]
+    monkeypatch.setitem(suites.PRESETS, "smoke", dataclasses.replace(smoke, tracker_set=smoke.tracker_set + ("ppo.seed=7",)))
+    launched.clear()
+    root_e, _ = machine("e")
+    assert suite(root_e, "--extend", "--minutes", "5") != 0 and launched == []
+    assert "so --extend cannot continue it" in capsys.readouterr().err
+
+
+def test_the_ablation_full_cell_names_the_table1_cell_to_extend(trained, tmp_path, monkeypatch, capsys):
+    from inferact.cli import main
+
+    launched = _fake_launches(monkeypatch)
+    root_a, published, a = _published_smoke_cells(tmp_path, trained[1].train_state, finished=False)
+    fake_layout(a["inferact"], trained[1].train_state, finished=False)
+    publish.publish_cell(a["inferact"], root_a, published, trainable=True)
+    root_b = tmp_path / "b" / "runs"
+    shutil.copytree(root_a / "table1" / "motions", root_b / "ablation" / "motions")
+    assert main(["suite", "ablation", "--preset", "smoke", "--methods", "full", "--root", str(root_b), "--results",
+                 str(tmp_path / "out"), "--publish", str(published), "--no-media", "--extend", "--minutes", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "ablation/full/sit_h0.45_s0/s0: reuses inferact's published record; extend that cell instead" in out
+    assert launched == []
 
 
 def test_paper_cells_publish_into_results_table1_paper_and_name_their_cards(trained, tmp_path, monkeypatch, capsys):

@@ -297,6 +297,27 @@ def can_continue(cell, root: Path, results_dir: Path) -> bool:
     return bool(record) and record.get("trainable") is True and record.get("finished") is False
 
 
+def _checkpoint_dirs(cell) -> list[Path]:
+    d = cell.run_dir
+    return [d / "tracker" / "checkpoints"] if cell.method.kind == "summon_physics" else [d / "checkpoints"]
+
+
+def local_env_steps(cell) -> int | None:
+    """Env steps of the latest checkpoint in the cell's run folder (None without one)."""
+    from inferact.rl import checkpoint as ckpt
+
+    for folder in _checkpoint_dirs(cell):
+        latest = ckpt.latest_checkpoint(folder) if folder.is_dir() else None
+        if latest is not None:
+            return int((_read(latest / "manifest.json") or {}).get("env_steps") or 0)
+    return None
+
+
+def _record_env_steps(folder: Path | None) -> int:
+    record = _read(folder / RECORD) if folder is not None else None
+    return int((record or {}).get("env_steps") or 0)
+
+
 def is_restored(cell) -> bool:
     """Whether the cell's run folder is a restored published run of the cell's current configuration."""
     marker = _read(cell.run_dir / MARKER)
@@ -495,8 +516,10 @@ def copy_run(cell, root: Path, dest: Path, trainable: bool = False) -> Path:
             latest = ckpt.latest_checkpoint(here / "checkpoints")
             if latest is not None:
                 (dest / rel / "checkpoints").mkdir(parents=True, exist_ok=True)
-                write = ckpt.write_trainable_checkpoint if trainable else ckpt.write_slim_checkpoint
-                write(latest, dest / rel / "checkpoints" / latest.name)
+                if trainable:
+                    ckpt.write_trainable_checkpoint(ckpt.check_trainable(latest), dest / rel / "checkpoints" / latest.name)
+                else:
+                    ckpt.write_slim_checkpoint(latest, dest / rel / "checkpoints" / latest.name)
     return dest
 
 
@@ -599,19 +622,29 @@ def restore_published(cells, root: Path, results_dir: Path, training: bool = Tru
     then trains further. Returns the cells restored."""
     restored = []
     for cell in cells:
-        if holds_own_run(cell):
-            continue  # the machine that trained it keeps its full run (finished, or resumed by the suite)
         source = matching_record(cell, root, results_dir)
-        if source is not None and extend:
-            if can_continue(cell, root, results_dir):
+        if holds_own_run(cell):
+            here = local_env_steps(cell)
+            if source is None or here is None or here >= _record_env_steps(source):
+                continue  # the machine that trained it keeps its full run (finished, or resumed by the suite)
+            # the record went on elsewhere (--extend): this folder is behind it; keep it aside, use the record
+            aside = cell.run_dir.with_name(f"{cell.run_dir.name}.behind_{here}")
+            shutil.rmtree(aside, ignore_errors=True)
+            os.replace(cell.run_dir, aside)
+            print(f"{cell.name}: its published record is ahead of this folder's run ({_record_env_steps(source) / 1e6:.2f}M "
+                  f"against {here / 1e6:.2f}M env steps); that run is moved to {aside}")
+        if source is not None and extend and cell.method.physics and (_read(source / RECORD) or {}).get("finished") is False:
+            if source != published_dir(cell, results_dir):
+                print(f"{cell.name}: reuses {source.parent.name}'s published record; extend that cell instead (suite table1 "
+                      f"--methods {source.parent.name} --extend), and this one follows its record; restored at its budget")
+            elif can_continue(cell, root, results_dir):
                 restore_cell(cell, root, results_dir, to_continue=True)
                 record = _read(source / RECORD) or {}
                 print(f"{cell.name}: continues from its published checkpoint ({(record.get('env_steps') or 0) / 1e6:.2f}M "
                       f"env steps, {record.get('train_minutes') or 0:.1f} min so far)")
                 restored.append(cell)
                 continue
-            record = _read(source / RECORD) or {}
-            if record.get("finished") is False and cell.method.physics:
+            else:
                 print(f"{cell.name}: cannot continue (published with an evaluation-only checkpoint; publish it with "
                       "--trainable from the machine that trained it, or train it afresh); restored at its budget")
         if source is not None:
@@ -620,6 +653,11 @@ def restore_published(cells, root: Path, results_dir: Path, training: bool = Tru
                 restore_cell(cell, root, results_dir)
                 restored.append(cell)
             continue
+        if extend and cell.method.physics and published_state(cell, root, results_dir) == DIFFERS:
+            # training it afresh would publish a short new run over the record it was asked to extend
+            raise InferactError(f"{cell.name} was {superseded_note(cell, root, results_dir)}, so --extend cannot continue it "
+                                "(another backend or a changed default is another configuration); run without --extend to "
+                                "train it afresh, or leave it out with --methods")
         if clear_restored(cell):
             print(f"{cell.name}: removed its restored copy of another configuration")
         if published_state(cell, root, results_dir) == DIFFERS:
@@ -629,10 +667,13 @@ def restore_published(cells, root: Path, results_dir: Path, training: bool = Tru
 
 
 def _wants_trainable_copy(cell, root: Path, results_dir: Path) -> bool:
-    """A budget-stopped run of the cell's own here whose matching published record holds only a slim checkpoint."""
-    record = _read(published_dir(cell, results_dir) / RECORD) or {}
+    """A budget-stopped run of the cell's own here whose matching published record holds only a slim checkpoint,
+    and whose latest checkpoint is the one its summary and that record describe (not a later, interrupted call's)."""
+    own = published_dir(cell, results_dir)
+    record = _read(own / RECORD) or {}
     return cell.method.physics and holds_own_run(cell) and published_state(cell, root, results_dir) == MATCH \
-        and record.get("finished") is False and record.get("trainable") is not True
+        and record.get("finished") is False and record.get("trainable") is not True \
+        and local_env_steps(cell) == record.get("env_steps") == (_read(cell.summary_path) or {}).get("env_steps")
 
 
 def publish_finished(cells, ran: set[str], root: Path, results_dir: Path, is_done,
