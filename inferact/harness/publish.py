@@ -31,7 +31,9 @@ so a cell published with one stays at its budget wherever it is restored. A trai
 too, unless the suite is asked to ``--extend``: then it is restored as a run of the cell's own (no marker), which the
 suite resumes for ``--minutes`` more and publishes again, every segment's commit, machine and minutes in its record.
 A continuation starts on freshly reset envs (their state holds the clip's reference poses and is never published);
-every schedule counts env steps, so otherwise it follows the run one longer budget would have given.
+every schedule counts env steps, so otherwise it follows the run one longer budget would have given. A run folder
+of the cell's own that is behind its published record (fewer env steps: the record was extended elsewhere) is moved
+aside (``s<seed>.behind_<steps>``) and the record used instead, so an older copy is never trained on or published back.
 
 Identities are compared machine-independently (:func:`portable_identity`): the clips' paths, the suite root and the
 cell's own ``--out`` differ between machines and suites, the rest of the command does not; so the ablation's
