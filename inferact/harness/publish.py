@@ -291,33 +291,13 @@ def superseded_note(cell, root: Path, results_dir: Path) -> str | None:
             + "); not counted until rerun")
 
 
-def can_continue(cell, root: Path, results_dir: Path) -> bool:
-    """Whether the cell's own published record is of its configuration, stopped at its budget (not finished) and
-    holds a trainable checkpoint, so that ``suite --extend`` can continue it here."""
-    own = matching_record(cell, root, results_dir)
-    record = _read(own / RECORD) if own == published_dir(cell, results_dir) else None
-    return bool(record) and record.get("trainable") is True and record.get("finished") is False
-
-
-def _checkpoint_dirs(cell) -> list[Path]:
-    d = cell.run_dir
-    return [d / "tracker" / "checkpoints"] if cell.method.kind == "summon_physics" else [d / "checkpoints"]
-
-
 def local_env_steps(cell) -> int | None:
-    """Env steps of the latest checkpoint in the cell's run folder (None without one)."""
+    """Env steps of the latest checkpoint in the cell's run folder (beside its resolved config; None without one)."""
     from inferact.rl import checkpoint as ckpt
 
-    for folder in _checkpoint_dirs(cell):
-        latest = ckpt.latest_checkpoint(folder) if folder.is_dir() else None
-        if latest is not None:
-            return int((_read(latest / "manifest.json") or {}).get("env_steps") or 0)
-    return None
-
-
-def _record_env_steps(folder: Path | None) -> int:
-    record = _read(folder / RECORD) if folder is not None else None
-    return int((record or {}).get("env_steps") or 0)
+    folder = run_config_path(cell).parent / "checkpoints"
+    latest = ckpt.latest_checkpoint(folder) if folder.is_dir() else None
+    return None if latest is None else int((_read(latest / "manifest.json") or {}).get("env_steps") or 0)
 
 
 def is_restored(cell) -> bool:
@@ -591,7 +571,7 @@ def copy_run_local(source: Path, dest: Path, identity: dict, root: Path) -> None
 def restore_cell(cell, root: Path, results_dir: Path, to_continue: bool = False) -> Path:
     """Copy the matching published ``run/`` into the cell's run folder (paths made local again), with this
     cell's ``cell.json`` and the :data:`MARKER`; the folder is replaced whole. Returns the record folder used.
-    ``to_continue`` (a trainable record, see :func:`can_continue`): no marker, so the folder is a run of the cell's
+    ``to_continue`` (a trainable record, see :func:`restore_published`): no marker, so the folder is a run of the cell's
     own, which the suite resumes and publishes again."""
     source = matching_record(cell, root, results_dir)
     if source is None:
@@ -619,30 +599,31 @@ def restore_cell(cell, root: Path, results_dir: Path, to_continue: bool = False)
 def restore_published(cells, root: Path, results_dir: Path, training: bool = True, extend: bool = False) -> list:
     """Before any run: restore every cell that has no run of its own here and a published record of its
     configuration (again when the record changed since it was restored); report a record of another configuration.
-    A restored copy of another configuration is removed, so the cell trains afresh. ``extend``: a cell that
-    :func:`can_continue` is restored as a run of its own instead (a restored copy of it replaced), which the suite
-    then trains further. Returns the cells restored."""
+    A restored copy of another configuration is removed, so the cell trains afresh. ``extend``: a cell whose own
+    record is of its configuration, stopped at its budget and published trainable is restored as a run of its own
+    instead (a restored copy of it replaced), which the suite then trains further. Returns the cells restored."""
     restored = []
     for cell in cells:
         source = matching_record(cell, root, results_dir)
+        record = (_read(source / RECORD) or {}) if source is not None else {}
+        published_steps = int(record.get("env_steps") or 0)
         if holds_own_run(cell):
             here = local_env_steps(cell)
-            if source is None or here is None or here >= _record_env_steps(source):
+            if source is None or here is None or here >= published_steps:
                 continue  # the machine that trained it keeps its full run (finished, or resumed by the suite)
             # the record went on elsewhere (--extend): this folder is behind it; keep it aside, use the record
             aside = cell.run_dir.with_name(f"{cell.run_dir.name}.behind_{here}")
             shutil.rmtree(aside, ignore_errors=True)
             os.replace(cell.run_dir, aside)
-            print(f"{cell.name}: its published record is ahead of this folder's run ({_record_env_steps(source) / 1e6:.2f}M "
+            print(f"{cell.name}: its published record is ahead of this folder's run ({published_steps / 1e6:.2f}M "
                   f"against {here / 1e6:.2f}M env steps); that run is moved to {aside}")
-        if source is not None and extend and cell.method.physics and (_read(source / RECORD) or {}).get("finished") is False:
+        if source is not None and extend and cell.method.physics and record.get("finished") is False:
             if source != published_dir(cell, results_dir):
                 print(f"{cell.name}: reuses {source.parent.name}'s published record; extend that cell instead (suite table1 "
                       f"--methods {source.parent.name} --extend), and this one follows its record; restored at its budget")
-            elif can_continue(cell, root, results_dir):
+            elif record.get("trainable") is True:
                 restore_cell(cell, root, results_dir, to_continue=True)
-                record = _read(source / RECORD) or {}
-                print(f"{cell.name}: continues from its published checkpoint ({(record.get('env_steps') or 0) / 1e6:.2f}M "
+                print(f"{cell.name}: continues from its published checkpoint ({published_steps / 1e6:.2f}M "
                       f"env steps, {record.get('train_minutes') or 0:.1f} min so far)")
                 restored.append(cell)
                 continue
