@@ -20,7 +20,10 @@
 # end, tarballs), split over the pending physics cells, each less CELL_RESERVE_S (its setup before PPO and its
 # final evaluation, outputs and publication after it).
 # Knobs: SEEDS (0; e.g. 0,1), RESERVE_S (60), CELL_RESERVE_S (120), MINUTES (fixed --minutes instead),
-# CARRY (.carry), ROOT (runs/$PRESET). For a local dry run only: PRESET (paper; smoke), SUITE_ENV (the file
+# CARRY (.carry), ROOT (runs/$PRESET), PUBLISH ($WORK/table1_$PRESET; publish.tgz holds its last folder),
+# EXTEND (1: `suite --extend`, continuing the cells published --trainable in PUBLISH, e.g. results/table1_cpu with
+# the other cells left here by `scripts/gpu_source.sh --omit`). PRESET=cpu runs the cpu preset's cells on the
+# host's CPUs (JAX_PLATFORMS=cpu, so env.backend=auto is the native backend, as on the 2-core machine). For a local dry run only: PRESET (paper; smoke), SUITE_ENV (the file
 # sourced instead of scripts/gpu_env.sh, e.g. one that sets PYTHONPATH and JAX_COMPILATION_CACHE_DIR only).
 set -uo pipefail
 T0=$SECONDS
@@ -35,13 +38,17 @@ if [ $# -ne 3 ]; then echo "usage: [DEADLINE_S=560] [SEEDS=0] bash scripts/gpu_s
 SUITE=$1 METHODS=$2 MOTIONS_DIR=$3
 LOG=$OUT/run.log
 WORK=${WORK:-/tmp/gpu_suite}  # --publish WORK/table1_$PRESET (tarred to $OUT/publish.tgz), --results WORK/tables
+PUBLISH=${PUBLISH:-$WORK/table1_$PRESET}
+EXTEND_ARGS=(); [ "${EXTEND:-0}" = 1 ] && EXTEND_ARGS=(--extend)
 source "${SUITE_ENV:-scripts/gpu_env.sh}" || exit 1
+[ "$PRESET" = cpu ] && export JAX_PLATFORMS=cpu  # the cpu preset's path: native physics, XLA on the host's cores
 left() { echo $(( DEADLINE_S - (SECONDS - T0) )); }
 say() { echo "[gpu_suite +$(( SECONDS - T0 ))s] $*" | tee -a "$LOG"; }
 nowarp() { grep --line-buffered -v -i warp; }
 
 { nvidia-smi -L 2>/dev/null || echo "no nvidia-smi"; echo "commit ${INFERACT_SOURCE_COMMIT:-$(git rev-parse HEAD 2>/dev/null) (the .git beside the files: may be stale)}"
-  python3 -c "import jax, flax, optax, mujoco, numpy; from mujoco import mjx
+  python3 -c "import jax, flax, optax, mujoco, numpy, os
+print('cores', len(os.sched_getaffinity(0)))
 print('jax', jax.__version__, 'flax', flax.__version__, 'optax', optax.__version__, 'mujoco', mujoco.__version__, 'numpy', numpy.__version__)
 print(jax.devices())"; } 2>&1 | nowarp | tee -a "$LOG"
 if [ ! -d "$JAX_COMPILATION_CACHE_DIR" ] && [ -f "$CARRY/jax_cache.tgz" ]; then
@@ -82,7 +89,7 @@ copier=$!
 STAMP=$(mktemp); touch "$STAMP"  # outside $OUT: not a file to bring back
 timeout -k 20 "$suite_s" python3 -m inferact suite "$SUITE" --preset "$PRESET" --motions "$MOTIONS_DIR" --methods "$METHODS" \
   --no-procedural --seeds "$SEEDS" --minutes "$minutes" --no-media --root "$ROOT" --results "$WORK/tables" \
-  --publish "$WORK/table1_$PRESET" 2>&1 | nowarp | tee -a "$LOG"
+  --publish "$PUBLISH" "${EXTEND_ARGS[@]}" 2>&1 | nowarp | tee -a "$LOG"
 say "suite exit ${PIPESTATUS[0]} (124: cut by timeout)"
 kill "$copier" 2>/dev/null
 # each cell's own output (its run.log, inside the run folder) for this log: the last lines of those this call wrote
@@ -123,8 +130,8 @@ for table in "$WORK/tables"/*.md "$WORK/tables"/*.csv; do
   case $table in *table1*.csv) continue;; esac  # the .md says it; the ablation has a .csv only
   [ -f "$table" ] && { echo "---- $(basename "$table")"; cat "$table"; } >> "$LOG"
 done
-if [ -d "$WORK/table1_$PRESET" ]; then
-  tar czf "$OUT/publish.tgz" -C "$WORK" "table1_$PRESET" && say "published cells saved: $(du -h "$OUT/publish.tgz" | cut -f1) ($(find "$WORK/table1_$PRESET" -name record.json | wc -l) records)"
+if [ -d "$PUBLISH" ]; then
+  tar czf "$OUT/publish.tgz" -C "$(dirname "$PUBLISH")" "$(basename "$PUBLISH")" && say "published cells saved: $(du -h "$OUT/publish.tgz" | cut -f1) ($(find "$PUBLISH" -name record.json | wc -l) records)"
 fi
 if [ -d "$JAX_COMPILATION_CACHE_DIR" ]; then
   tar czf "$OUT/jax_cache.tgz" -C "$JAX_COMPILATION_CACHE_DIR" . && say "compile cache saved: $(du -h "$OUT/jax_cache.tgz" | cut -f1)"
