@@ -11,8 +11,8 @@
 # the commit's code. Until --restore the index holds their removal: commit nothing in between.
 set -euo pipefail
 EXCLUDE=$(git rev-parse --git-path info/exclude)
-BEGIN="# gpu_source --omit (scripts/gpu_source.sh --restore removes this block)"
-END="# end gpu_source --omit"
+BEGIN="# gpu_source omit begin (removed by gpu_source.sh --restore)"
+END="# gpu_source omit end"
 omitted() { [ -f "$EXCLUDE" ] && sed -n "/^$BEGIN\$/,/^$END\$/p" "$EXCLUDE" | sed '1d;$d' | sed 's|^/||'; }
 
 if [ "${1:-}" = "--restore" ]; then
