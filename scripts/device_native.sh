@@ -15,8 +15,8 @@
 # (6.3 of its 7.3 MB; pip installs it with --no-deps as it is). With results/ at ~44.5 MB (late Dec 2026) a resumed
 # layout call did not fit even so: that wheel, .data cut to one clip and the 10.3 MB tarball without tensorboard/
 # came to 64.5 MiB, so such a call needs ~0.5 MB more taken out first. Since the trainable Table 1 cells (three of
-# ~10 MB, suite --trainable) the tracked tree alone is ~70 MB: no device call fits from this checkout until results/
-# sheds that much (e.g. a finished cell republished slim, or diagnostic runs' checkpoints removed). A run continues where an earlier
+# ~10 MB, suite --trainable) the tracked tree alone is ~70-80 MB: leave the results a call does not read here with
+# `bash scripts/gpu_source.sh --omit PATH...` before it (and `--restore` after; see that script). A run continues where an earlier
 # call left it when .carry/native/NAME.tgz (that call's NAME.tgz, carried back) exists: the same ARGS resume it.
 set -uo pipefail
 T0=$SECONDS
