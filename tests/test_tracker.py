@@ -168,6 +168,26 @@ def test_cpu_stall_warning_only_for_many_envs_on_cpu(capsys):
     assert msg in capsys.readouterr().err
 
 
+def test_short_episode_warning_names_the_clips_that_frame0_episodes_do_not_reach(capsys):
+    """chair_mo's cropped window (558 control steps) against the 512-step episodes: frame-0 starts stop before the
+    stand-up; a clip within the limit, or no frame-0 starts, gives no warning."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    from inferact.sim.config import EnvConfig
+    from inferact.track.train_command import short_episode_warning
+
+    env = dataclasses.replace(EnvConfig(), episode_length=512, first_frame_start_prob=0.25)
+    clip = lambda name, steps: SimpleNamespace(name=name, duration=steps * env.control_dt)  # noqa: E731
+    assert short_episode_warning(env, [clip("armchair", 412)]) is None
+    assert short_episode_warning(env, [clip("exact", 512)]) is None
+    assert short_episode_warning(dataclasses.replace(env, first_frame_start_prob=0.0), [clip("chair_mo", 558)]) is None
+    msg = short_episode_warning(env, [clip("armchair", 412), clip("chair_mo", 558)])
+    assert msg and "chair_mo (558 steps)" in msg and "armchair" not in msg and "last 46 steps" in msg
+    assert "env.episode_length=558" in msg and "\n" not in msg
+    assert msg in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_interrupted_training_resumes_to_the_same_metrics(run_dir, tmp_path):
     """SIGINT after the first checkpoint, then the same command: same summary and metrics as the uninterrupted run."""

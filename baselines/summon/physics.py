@@ -105,7 +105,7 @@ def _run_physics(args, out: Path, cfg, layout_path: Path) -> int:
     from inferact.runs.atomic import atomic_write_json
     from inferact.runs.resume import FINISHED, RESUME, RUN_OUTPUTS, clear_run, finished_message
     from inferact.runs.run_kind import with_kind
-    from inferact.track.train_command import finished, training_mode, training_segment
+    from inferact.track.train_command import finished, short_episode_warning, training_mode, training_segment
     from inferact.track.tracker import config_to_dict, load_motion_spec, setup, train_tracker
     from inferact.scene.catalogue import builtin_objects
 
@@ -128,6 +128,7 @@ def _run_physics(args, out: Path, cfg, layout_path: Path) -> int:
             layout_path = run_summon_stage(motion, objects, args.category, out / "summon")
         st = setup(cfg)
         warn_if_cpu_stall_risk(st.config.ppo.num_envs, st.config.env.backend)
+        short_episode_warning(st.config.env, st.motions)
         non_collision, slots = layout_non_collision(st.motions[0], layout_path, objects)
         print(f"{st.names[0]}: SUMMON layout {layout_path}: " + (", ".join(f"{s['object']} at ({s['x']:.2f}, {s['y']:.2f}, yaw {s['yaw']:.2f})" for s in slots) or "empty"))
         atomic_write_json(tracker_dir / "config.json", with_kind(config_dict, "track"))

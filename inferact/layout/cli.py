@@ -55,6 +55,7 @@ def _train(args, st, out: Path, config_dict: dict) -> int:
     def announce(resume: bool) -> None:
         print(f"{cfg.variant}: {', '.join(f'{m.name} ({m.num_frames} frames)' for m in st.motions)}; {len(st.objects)} objects; "
               f"{cfg.ppo.num_iterations} iterations of {cfg.ppo.batch_size} steps" + (" (resuming)" if resume else ""))
+        train_command.short_episode_warning(cfg.env, st.motions)
         from inferact.layout.outputs import initial_placement
 
         for rec in initial_placement(st):

@@ -48,6 +48,7 @@ def _train(args, st, out: Path) -> int:
         for name, layout in zip(st.names, st.layouts):
             slots = ", ".join(f"{s.object} at ({s.placement.x:.2f}, {s.placement.y:.2f}, yaw {s.placement.yaw:.2f})" for s in layout.slots) or "no object"
             print(f"{name}: {st.motions[st.names.index(name)].num_frames} frames; {slots}")
+        train_command.short_episode_warning(cfg.env, st.motions)
 
     summary = train_command.run_training(args, out, "track", config_to_dict(cfg), cfg.env, cfg.ppo.num_envs,
                                          lambda resume: train_tracker(st, out, resume=resume, progress=not args.quiet),

@@ -73,6 +73,25 @@ def training_segment(out: Path, env_config) -> Iterator[dict]:
         yield meta
 
 
+def short_episode_warning(env_config, motions) -> str | None:
+    """Print (to stderr) and return a one-line warning when a clip runs longer than ``env.episode_length`` control
+    steps while some episodes start at frame 0: those episodes end at the limit, so the clip's last steps (on the
+    sit clips, the stand-up) are trained only from reference-state starts, never from the state the controller's
+    own run from frame 0 reaches there (evaluation runs every clip to its end)."""
+    if env_config.first_frame_start_prob <= 0:
+        return None
+    steps = {m.name: int(math.floor(m.duration / env_config.control_dt + 1e-6)) for m in motions}
+    longer = {name: n for name, n in steps.items() if n > env_config.episode_length}
+    if not longer:
+        return None
+    clips = ", ".join(f"{name} ({n} steps)" for name, n in sorted(longer.items()))
+    msg = (f"warning: {clips} longer than env.episode_length={env_config.episode_length}: episodes from frame 0 end "
+           f"before the clip's last {max(longer.values()) - env_config.episode_length} steps, which only "
+           f"reference-state starts train; --set env.episode_length={max(longer.values())} covers the whole clip")
+    print(msg, file=sys.stderr, flush=True)
+    return msg
+
+
 def finished(meta: dict, summary: dict) -> None:
     """Record in the segment whether training finished (False: the run is stopped, resumable, not finished)."""
     meta[TRAINING_FINISHED] = bool(summary["finished"])
