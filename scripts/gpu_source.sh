@@ -16,13 +16,12 @@ END="# gpu_source omit end"
 omitted() { [ -f "$EXCLUDE" ] && sed -n "/^$BEGIN\$/,/^$END\$/p" "$EXCLUDE" | sed '1d;$d' | sed 's|^/||'; }
 
 if [ "${1:-}" = "--restore" ]; then
-  paths=$(omitted || true)
-  [ -n "$paths" ] || { echo "gpu_source: nothing omitted"; exit 0; }
-  # shellcheck disable=SC2086
-  git reset -q HEAD -- $paths
+  mapfile -t paths < <(omitted || true)
+  [ ${#paths[@]} -gt 0 ] || { echo "gpu_source: nothing omitted"; exit 0; }
+  git reset -q HEAD -- "${paths[@]}"
   sed -i "/^$BEGIN\$/,/^$END\$/d" "$EXCLUDE"
   [ -z "$(git status --porcelain)" ] || { echo "gpu_source: after --restore the checkout still differs from HEAD:" >&2; git status --short >&2; exit 1; }
-  echo "gpu_source: restored $(echo "$paths" | wc -l) path(s)"
+  echo "gpu_source: restored ${#paths[@]} path(s)"
   exit 0
 fi
 [ -z "$(omitted || true)" ] || { echo "gpu_source: paths are still omitted from an earlier call; run --restore first" >&2; exit 1; }

@@ -119,7 +119,9 @@ def make_rollout_fn(env, networks: PPONetworks, num_steps: int, with_layout: boo
 
 def clip_steps(env) -> list[int]:
     """Control steps of each clip of ``env`` (an episode runs over the clip's whole length)."""
-    return [max(1, int(np.floor(d / env.dt + 1e-6))) for d in np.asarray(env.library.duration)]
+    from inferact.sim.config import clip_control_steps
+
+    return [clip_control_steps(float(d), env.dt) for d in np.asarray(env.library.duration)]
 
 
 def clip_result(name: str, n: int, outputs, config: EvalConfig) -> ClipResult:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from inferact.character import skeleton as sk
@@ -200,6 +201,12 @@ def env_config_from_dict(values: dict) -> EnvConfig:
     for key in ("object_contact_geoms", "floor_contact_geoms"):
         env[key] = tuple(env[key])
     return EnvConfig(**env)
+
+
+def clip_control_steps(duration_s: float, control_dt: float) -> int:
+    """Control steps an episode over a clip of ``duration_s`` seconds takes to reach its end (at least one; the
+    epsilon keeps a duration that is a whole number of steps from losing one to float rounding)."""
+    return max(1, int(math.floor(duration_s / control_dt + 1e-6)))
 
 
 def default_backend() -> str:

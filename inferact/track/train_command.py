@@ -78,9 +78,11 @@ def short_episode_warning(env_config, motions) -> str | None:
     steps while some episodes start at frame 0: those episodes end at the limit, so the clip's last steps (on the
     sit clips, the stand-up) are trained only from reference-state starts, never from the state the controller's
     own run from frame 0 reaches there (evaluation runs every clip to its end)."""
+    from inferact.sim.config import clip_control_steps
+
     if env_config.first_frame_start_prob <= 0:
         return None
-    steps = {m.name: int(math.floor(m.duration / env_config.control_dt + 1e-6)) for m in motions}
+    steps = {m.name: clip_control_steps(m.duration, env_config.control_dt) for m in motions}
     longer = {name: n for name, n in steps.items() if n > env_config.episode_length}
     if not longer:
         return None

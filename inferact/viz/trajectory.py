@@ -95,8 +95,9 @@ def rollout(env, networks, params, motion_id: int, ref_qpos: np.ndarray, name: s
     """The deterministic rollout of clip ``motion_id`` of ``env`` (an env without start noise)."""
     import jax
 
-    durations = np.asarray(env.library.duration)
-    steps = max(1, int(np.floor(durations[motion_id] / env.dt + 1e-6)))
+    from inferact.sim.config import clip_control_steps
+
+    steps = clip_control_steps(float(np.asarray(env.library.duration)[motion_id]), env.dt)
     qpos, frames, metrics, alive, done = jax.device_get(make_trajectory_fn(env, networks, steps)(params, motion_id))
     alive, done = np.asarray(alive) > 0, np.asarray(done) > 0
     # steps while alive; a done step's state is already the auto-reset one, so its row is dropped
