@@ -51,6 +51,7 @@ from pathlib import Path
 
 from inferact.errors import InferactError
 from inferact.runs.atomic import TMP_MARK, atomic_write_json
+from inferact.runs.legacy_keys import drop_legacy_defaults
 
 MARKER = "published.json"
 """Left in a restored run folder: the published record's portable identity (the cell counts as done while it is
@@ -155,16 +156,12 @@ def cell_portable(cell, root: Path | None = None) -> dict:
 DERIVED_CONFIG_KEYS = (("ppo", "max_train_seconds"), ("ppo", "network", "action_bias_init"), ("env", "threads"))
 """Config fields that do not define the run: the wall-time budget, the pose bias the setup derives from the clips,
 the native backend's thread count (the machine's cores)."""
-LEGACY_DEFAULT_KEYS = {("generator", "normalize_advantages"): True, ("prior", "seat_depth"): None,
-                       ("env", "max_penetration"): None, ("env", "penetration_grace_steps"): 2}
-"""Config fields added after records were published, left out of the digest while they hold the value every run had
-before they existed (as the solver is while it is Newton), so adding them changed no record's digest."""
 _CONFIGS: dict[tuple, dict] = {}
 
 
 def config_digest(config: dict) -> str:
-    """sha256 of a run's config without :data:`DERIVED_CONFIG_KEYS` (nor :data:`LEGACY_DEFAULT_KEYS` at their old
-    values), motion paths as file stems and the layout file
+    """sha256 of a run's config without :data:`DERIVED_CONFIG_KEYS` (nor the legacy-default fields of
+    :mod:`inferact.runs.legacy_keys` at their old values), motion paths as file stems and the layout file
     (a SUMMON run folder's path) and the recorded run kind left out, the physics in the flat form of runs from before
     ``env.physics`` (:func:`inferact.sim.config.flat_physics`), so moving them changed no record's digest."""
     import hashlib
@@ -175,12 +172,13 @@ def config_digest(config: dict) -> str:
     d = json.loads(json.dumps(without_kind(config)))
     if isinstance(d.get("env"), dict):
         d["env"] = flat_physics(d["env"])
-    for keys in (*DERIVED_CONFIG_KEYS, *LEGACY_DEFAULT_KEYS):
+    for keys in DERIVED_CONFIG_KEYS:
         node = d
         for k in keys[:-1]:
             node = node.get(k) if isinstance(node, dict) else None
-        if isinstance(node, dict) and (keys not in LEGACY_DEFAULT_KEYS or node.get(keys[-1]) == LEGACY_DEFAULT_KEYS[keys]):
+        if isinstance(node, dict):
             node.pop(keys[-1], None)
+    drop_legacy_defaults(d)
     d["motions"] = [Path(str(m)).stem for m in d.get("motions") or []]
     if isinstance(d.get("layout"), str) and d["layout"] not in ("auto", "none"):
         d["layout"] = "<layout file>"

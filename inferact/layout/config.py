@@ -17,6 +17,10 @@ from inferact.sim.config import EnvConfig
 from inferact.sim.slots import MAX_SLOTS
 
 
+WINDOW_STARTS = ("uniform", "episode")
+"""LayoutConfig.window_starts: a window's reset at a uniform frame, or at the env's own episode-start draw."""
+
+
 @dataclass(frozen=True)
 class GeneratorConfig:
     """The scene layout generator pi_S and its PPO (contextual bandit) update."""
@@ -134,7 +138,13 @@ class LayoutConfig:
     seed: int = 0
     """Seed of the controller, the generator and the run folder name."""
     hold_steps: int = 512
-    """Control steps each sampled layout is held before it is scored and resampled (paper: 512)."""
+    """Control steps each sampled layout is held before it is scored and resampled (paper: 512). A window's start
+    resets every env, so no training episode is longer than this: below a clip's length, no episode from frame 0
+    (the start evaluation uses) ever reaches the clip's end."""
+    window_starts: str = "uniform"
+    """Where a window's reset starts each env's episode: 'uniform', a uniform frame of its clip (frame 0 without
+    reference state init); 'episode', the env's own episode-start draw, so ``env.first_frame_start_prob`` (and
+    ``env.focus_start_prob``) hold for window starts as for the episodes that start after a termination."""
     frame_value_interval: int = 32
     """Controller updates between frame value trainings (and pseudo label / prior refreshes) (paper: 32)."""
     env: EnvConfig = field(default_factory=lambda: EnvConfig(num_slots=MAX_SLOTS))
@@ -160,6 +170,8 @@ class LayoutConfig:
 
         get_variant(self.variant)
         require(self.hold_steps >= 1, f"hold_steps={self.hold_steps} must be >= 1")
+        require(self.window_starts in WINDOW_STARTS,
+                f"window_starts={self.window_starts!r} must be one of {', '.join(WINDOW_STARTS)}")
         require(self.frame_value_interval >= 1, f"frame_value_interval={self.frame_value_interval} must be >= 1")
         require(self.env.num_slots >= 1, "layout generation needs env.num_slots >= 1 (the generator fills the slots)")
         require(self.env.layout_mode == "hold", "layout generation needs env.layout_mode=hold (the generator sets the layouts)")
@@ -186,8 +198,18 @@ class LayoutConfig:
         self.warm_start.validate()
 
 
-CPU_HOLD_STEPS = 128
-"""Control steps a layout is held at the cpu preset (paper: 512): 4x the generator updates per hour."""
+CPU_HOLD_STEPS = 512
+"""Control steps a layout is held at the cpu preset: the paper's 512. It was 128 before (4x the generator
+updates per hour, when a cell was an hour long), but a window's start resets every env, so no training episode of a
+layout run was longer than 128 steps: an episode from frame 0 (the only start evaluation uses) never got past the sit
+to the stand-up, and the stand-up was trained only from reference states. SUMMON in physics (a tracker, episodes up to
+``env.episode_length`` = 512) learned that stand-up on armchair; Ours never did in 20.8M env steps (paper/protocol.md
+row 15). At 512 a window covers a whole cropped sit clip (armchair 412 steps) and cells of ~20M env steps still give the
+generator ~150 updates."""
+CPU_WINDOW_STARTS = "episode"
+"""LayoutConfig.window_starts at the cpu preset: a window's reset draws each env's start as the env's own resets do,
+so the cpu preset's frame-0 share (``env.first_frame_start_prob`` = 0.25, CPU_ENV) holds for every episode of a layout
+run as for the tracker's and SUMMON in physics' (before: only for the episodes that started after a termination)."""
 CPU_BASELINE_BINS = 8
 """Start-time bins of the generator's baseline at the cpu preset (see GeneratorConfig.baseline_bins)."""
 CPU_ENTROPY_COEF = 0.05
@@ -232,10 +254,10 @@ PRESET_LOOP = {
                       "num_timesteps": 8 * 4 * 6, "log_interval": 1, "checkpoint_interval": 3},
               "frame_value": {"steps": 20},
               "warm_start": SMOKE_WARM_START},
-    # the paper's loop over the PPO 'cpu' preset (native backend, a few cores), with more, shorter layout windows:
-    # 256 envs and an hour give ~30 windows of 512 steps (one generator update each) against the paper's
-    # thousands of envs, too few for the categorical to leave uniform (paper/protocol.md)
-    "cpu": {"env": CPU_ENV, "hold_steps": CPU_HOLD_STEPS, "curve_interval": CPU_CURVE_INTERVAL,
+    # the paper's loop over the PPO 'cpu' preset (native backend, a few cores): the paper's window length, window
+    # starts drawn as the env's resets, and the generator settings that 256 envs need (paper/protocol.md rows 15-21)
+    "cpu": {"env": CPU_ENV, "hold_steps": CPU_HOLD_STEPS, "window_starts": CPU_WINDOW_STARTS,
+            "curve_interval": CPU_CURVE_INTERVAL,
             "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF,
                           "entropy_coef_start": CPU_ENTROPY_ANNEAL[0], "entropy_anneal_steps": CPU_ENTROPY_ANNEAL[1],
                           "per_object_std": CPU_PER_OBJECT_STD},

@@ -272,7 +272,10 @@ class DualLoop:
         def reset_envs(k_reset, k_time, ids, u):
             """Every env reset at a random frame of its clip (frame 0 without RSI) with layout (ids, u): (envs, bins)."""
             q = gen.realise(u, env_motion, centre, half)
-            times = jax.random.uniform(k_time, (B,)) * durations[env_motion] if rsi else jnp.zeros((B,))
+            if cfg.window_starts == "episode":  # the env's own draw: its first-frame share holds at window starts too
+                times = jax.vmap(env.start_time)(jax.random.split(k_time, B), env_motion)
+            else:
+                times = jax.random.uniform(k_time, (B,)) * durations[env_motion] if rsi else jnp.zeros((B,))
             bins = jnp.clip(jnp.floor(times / jnp.maximum(durations[env_motion], 1e-6) * K), 0, K - 1).astype(jnp.int32)
             return jax.vmap(env.reset_to)(jax.random.split(k_reset, B), env_motion, times, ids, q), bins
 

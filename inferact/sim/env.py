@@ -178,22 +178,27 @@ class TrackingEnvBase:
         motion_id = jax.random.randint(k_motion, (), 0, self.library.num_motions)
         if self.motion_layout_ids is not None:
             ids, q = self.motion_layout_ids[motion_id], self.motion_layout_q[motion_id]
-        time = jnp.float32(0.0)
-        if self.config.reference_state_init:
-            p_first, p_focus = self.config.first_frame_start_prob, self.config.focus_start_prob
-            picks = p_first > 0 or p_focus > 0
-            if picks:  # split only then: runs without them keep their random streams
-                k_time, k_pick, *k_focus = jax.random.split(k_time, 3 if p_focus > 0 else 2)
-            duration = self._durations[motion_id]
-            time = jax.random.uniform(k_time, ()) * duration
-            if picks:  # one draw picks frame 0 (p_first), the focus window (p_focus) or the uniform time
-                u = jax.random.uniform(k_pick, ())
-                if p_focus > 0:
-                    a, b = self.config.focus_start_window
-                    focus_time = jnp.minimum(jax.random.uniform(k_focus[0], (), minval=a, maxval=b), duration)
-                    time = jnp.where(u < p_first + p_focus, focus_time, time)
-                time = jnp.where(u < p_first, 0.0, time)
-        return self.reset_to(rng, motion_id, time, ids, q, mask)
+        return self.reset_to(rng, motion_id, self.start_time(k_time, motion_id), ids, q, mask)
+
+    def start_time(self, k_time: jax.Array, motion_id) -> jnp.ndarray:
+        """An episode's start time (seconds) in clip ``motion_id``: frame 0 without reference state init; with it, a
+        uniform frame, or frame 0 / the focus window for the ``first_frame_start_prob`` / ``focus_start_prob`` shares."""
+        if not self.config.reference_state_init:
+            return jnp.float32(0.0)
+        p_first, p_focus = self.config.first_frame_start_prob, self.config.focus_start_prob
+        picks = p_first > 0 or p_focus > 0
+        if picks:  # split only then: runs without them keep their random streams
+            k_time, k_pick, *k_focus = jax.random.split(k_time, 3 if p_focus > 0 else 2)
+        duration = self._durations[motion_id]
+        time = jax.random.uniform(k_time, ()) * duration
+        if picks:  # one draw picks frame 0 (p_first), the focus window (p_focus) or the uniform time
+            u = jax.random.uniform(k_pick, ())
+            if p_focus > 0:
+                a, b = self.config.focus_start_window
+                focus_time = jnp.minimum(jax.random.uniform(k_focus[0], (), minval=a, maxval=b), duration)
+                time = jnp.where(u < p_first + p_focus, focus_time, time)
+            time = jnp.where(u < p_first, 0.0, time)
+        return time
 
     def reset_to(self, rng: jax.Array, motion_id, time_s, ids=None, placements=None, mask=None) -> State:
         """A new episode at ``time_s`` of clip ``motion_id`` (evaluation: time 0 of each clip), optional layout.

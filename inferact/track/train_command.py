@@ -28,15 +28,16 @@ from inferact.runs.run_kind import with_kind, without_kind
 
 
 def identity(config_dict: dict) -> dict:
-    """The part of a config that defines a run (a wall-time budget and the recorded run kind do not), with the
-    physics in the one form both old and new ``config.json`` files map to (:func:`inferact.sim.config.flat_physics`)."""
+    """The part of a config that defines a run (a wall-time budget, the recorded run kind and fields added since, at
+    the value runs had before them, do not), with the physics in the one form both old and new ``config.json`` files map to (:func:`inferact.sim.config.flat_physics`)."""
+    from inferact.runs.legacy_keys import drop_legacy_defaults
     from inferact.sim.config import flat_physics
 
     d = json.loads(json.dumps(without_kind(config_dict)))
     if isinstance(d.get("env"), dict):
         d["env"] = flat_physics(d["env"])
     d["ppo"].pop("max_train_seconds", None)
-    return d
+    return drop_legacy_defaults(d)  # a folder written before a field existed resumes while it holds the old value
 
 
 def with_minutes(cfg, minutes: float | None):
