@@ -22,7 +22,8 @@
 # Knobs: SEEDS (0; e.g. 0,1), RESERVE_S (60), CELL_RESERVE_S (120), MINUTES (fixed --minutes instead),
 # CARRY (.carry), ROOT (runs/$PRESET), PUBLISH ($WORK/table1_$PRESET; publish.tgz holds its last folder),
 # EXTEND (1: `suite --extend`, continuing the cells published --trainable in PUBLISH, e.g. results/table1_cpu with
-# the other cells left here by `scripts/gpu_source.sh --omit`). PRESET=cpu runs the cpu preset's cells on the
+# the other cells left here by `scripts/gpu_source.sh --omit`), TRAINABLE (1: `suite --trainable`, so that a cell started
+# here is published with the checkpoint a later call --extends). PRESET=cpu runs the cpu preset's cells on the
 # host's CPUs (JAX_PLATFORMS=cpu, so env.backend=auto is the native backend, as on the 2-core machine). For a local dry run only: PRESET (paper; smoke), SUITE_ENV (the file
 # sourced instead of scripts/gpu_env.sh, e.g. one that sets PYTHONPATH and JAX_COMPILATION_CACHE_DIR only).
 set -uo pipefail
@@ -39,7 +40,7 @@ SUITE=$1 METHODS=$2 MOTIONS_DIR=$3
 LOG=$OUT/run.log
 WORK=${WORK:-/tmp/gpu_suite}  # --publish WORK/table1_$PRESET (tarred to $OUT/publish.tgz), --results WORK/tables
 PUBLISH=${PUBLISH:-$WORK/table1_$PRESET}
-EXTEND_ARGS=(); [ "${EXTEND:-0}" = 1 ] && EXTEND_ARGS=(--extend)
+EXTEND_ARGS=(); [ "${EXTEND:-0}" = 1 ] && EXTEND_ARGS=(--extend); [ "${TRAINABLE:-0}" = 1 ] && EXTEND_ARGS+=(--trainable)
 source "${SUITE_ENV:-scripts/gpu_env.sh}" || exit 1
 [ "$PRESET" = cpu ] && export JAX_PLATFORMS=cpu  # the cpu preset's path: native physics, XLA on the host's cores
 left() { echo $(( DEADLINE_S - (SECONDS - T0) )); }
