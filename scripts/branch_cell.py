@@ -48,7 +48,7 @@ def branch_config(config: dict, overrides: list[str]) -> dict:
     return with_kind(config_to_dict(apply_overrides(config_from_dict(config), overrides)), kind)
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--suite", default="table1", choices=("table1", "ablation"))
     p.add_argument("--preset", default="cpu")
@@ -64,7 +64,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if not args.name.replace("_", "").replace("-", "").isalnum():
         raise SystemExit(f"--name {args.name!r}: use letters, digits, - and _ only")
+    return args
 
+
+def prepare_branch(args: argparse.Namespace) -> tuple[Path, list[str]]:
+    """The branch folder (made on the first call: the cell restored, copied, its config changed) and the command
+    that trains it."""
     from inferact.harness.publish import RECORD, matching_record, restore_cell
     from inferact.harness.suites import expand_suite, folder_motions
 
@@ -75,32 +80,38 @@ def main(argv: list[str] | None = None) -> int:
     if cell is None:
         raise SystemExit(f"no cell {args.method}/{args.motion}/s{args.seed} in suite {args.suite} on {args.motions}")
     branch = cell.run_dir.with_name(f"{cell.run_dir.name}.{args.name}")
-    if not (branch / "branch.json").is_file():
+    if (branch / "branch.json").is_file():
+        told = json.loads((branch / "branch.json").read_text())["set"]
+        if told != args.set:
+            raise SystemExit(f"{branch} was branched with --set {' '.join(told)}; pass the same, or another --name")
+    else:
         source = matching_record(cell, root, published)
         if source is None:
             raise SystemExit(f"{cell.name}: no published record of today's configuration in {published}")
         record = json.loads((source / RECORD).read_text())
         if record.get("trainable") is not True:
             raise SystemExit(f"{cell.name}: published with an evaluation-only checkpoint; it cannot be continued")
+        config = _config_file(cell.run_dir, cell.method.kind)
         if cell.method.kind == "summon_physics":  # its command reads the kinematic SUMMON cell's layout
             restore_cell(by_name[("summon", args.motion, 0)], root, published)
         restore_cell(cell, root, published, to_continue=True)
+        changed = branch_config(json.loads(config.read_text()), args.set)  # a bad --set fails before the copy
         shutil.rmtree(branch, ignore_errors=True)
         shutil.copytree(cell.run_dir, branch)
-        path = _config_file(branch, cell.method.kind)
-        path.write_text(json.dumps(branch_config(json.loads(path.read_text()), args.set), indent=2) + "\n")
+        _config_file(branch, cell.method.kind).write_text(json.dumps(changed, indent=2) + "\n")
         (branch / "branch.json").write_text(json.dumps(
             {"from": cell.name, "record": str(source.relative_to(REPO)) if source.is_relative_to(REPO) else str(source),
              "from_env_steps": record.get("env_steps"), "from_commits": record.get("commits"), "set": args.set,
              "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")}, indent=2) + "\n")
         print(f"{cell.name} at {record.get('env_steps', 0) / 1e6:.2f}M env steps branched into {branch} with {' '.join(args.set)}")
-    else:
-        told = json.loads((branch / "branch.json").read_text())["set"]
-        if told != args.set:
-            raise SystemExit(f"{branch} was branched with --set {' '.join(told)}; pass the same, or another --name")
     command = list(cell.command)
     command[command.index("--out") + 1] = str(branch)
     command += [*args.set, "--minutes", str(args.minutes)]  # the cell's command ends with its --set items
+    return branch, command
+
+
+def main(argv: list[str] | None = None) -> int:
+    _, command = prepare_branch(parse_args(argv))
     print("$ " + " ".join(command), flush=True)
     return subprocess.call(command, cwd=REPO)
 

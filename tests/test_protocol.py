@@ -8,6 +8,7 @@ import pytest
 
 from ablations.variants import VARIANTS
 from inferact.cli import build_parser
+from inferact.errors import InferactError
 from inferact.harness.suites import PRESETS, TABLE1_METHODS, expand_suite, procedural_suite
 from inferact.layout.config import LayoutConfig, resolve_config, sync_network
 from inferact.motion.procedural import synthesize
@@ -122,6 +123,30 @@ def test_cpu_preset_gives_every_object_its_own_placement_std_and_anneals_the_ent
     for preset in ("smoke", "paper"):
         g = resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).generator
         assert not g.per_object_std and g.entropy_coef_start is None, preset
+
+
+def test_cpu_preset_holds_layouts_for_whole_episodes_that_start_as_the_env_resets():
+    """Row 15: every layout variant of the cpu preset holds a layout for the paper's 512 steps (a window's start
+    resets every env, so shorter windows cut every training episode short of a clip's stand-up) and draws the window
+    starts as the env's own resets, its frame-0 share included; smoke and paper keep uniform window starts. With
+    window_starts=episode and first_frame_start_prob=1 every env of a new window starts at frame 0."""
+    from inferact.layout.config import CPU_HOLD_STEPS, CPU_WINDOW_STARTS
+    from inferact.layout.dual import DualLoop, setup
+
+    assert (CPU_HOLD_STEPS, CPU_WINDOW_STARTS) == (512, "episode") and LayoutConfig().hold_steps == 512
+    for v in VARIANTS:
+        c = resolve_config(LayoutConfig(motions=("proc:sit:0.45",), variant=v, preset="cpu"), 32)
+        assert (c.hold_steps, c.window_starts, c.env.first_frame_start_prob) == (512, "episode", 0.25), v
+    for preset in ("smoke", "paper"):
+        assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).window_starts == "uniform"
+    cfg = resolve_config(LayoutConfig(motions=("proc:sit:0.45",), window_starts="episode"), 32)
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, first_frame_start_prob=1.0))
+    st = setup(cfg)
+    loop = DualLoop(st, st.env())
+    _, fresh = loop.start_window(loop.init_state())
+    assert np.all(np.asarray(fresh.info["ref_time"]) == 0.0)
+    with pytest.raises(InferactError, match="window_starts"):
+        dataclasses.replace(cfg, window_starts="random").validate()
 
 
 def test_multi_object_motion_gets_a_slot_per_pose_cluster():

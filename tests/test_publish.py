@@ -632,3 +632,16 @@ def test_a_field_added_later_keeps_old_records_digest_only_at_its_old_value():
     other = {"motions": ["armchair"], "generator": {"entropy_coef": 0.05, "normalize_advantages": False}}
     assert config_digest(same) == config_digest(old)
     assert config_digest(other) != config_digest(old)
+
+
+def test_a_run_folder_from_before_a_field_resumes_only_while_the_field_holds_its_old_value():
+    """window_starts came after layout runs were written: a run folder's config.json without it is the same run as
+    today's config at 'uniform' (it resumes; the digest agrees), not at 'episode'."""
+    from inferact.harness.publish import config_digest
+    from inferact.track.train_command import identity
+
+    old = {"motions": ["armchair"], "hold_steps": 128, "ppo": {"max_train_seconds": 60.0}, "generator": {}}
+    same, other = {**old, "window_starts": "uniform"}, {**old, "window_starts": "episode"}
+    assert identity(same) == identity(old) and config_digest(same) == config_digest(old)
+    assert identity(other) != identity(old) and config_digest(other) != config_digest(old)
+    assert "window_starts" in same  # the caller's dict is left as it was
