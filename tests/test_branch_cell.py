@@ -1,6 +1,5 @@
 """scripts/branch_cell.py: a published cell continued under changed settings beside it, the cell left alone."""
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -8,16 +7,14 @@ import pytest
 
 from inferact.errors import InferactError
 from inferact.harness.suites import DATA_MOTIONS
+from script_module import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 CELL = ROOT / "results" / "table1_cpu" / "armchair" / "summon_physics" / "s0"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("branch_cell", ROOT / "scripts" / "branch_cell.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("branch_cell")
 
 
 def test_branch_config_applies_the_overrides_in_the_trainers_form():

@@ -1,7 +1,5 @@
 """Per-object window statistics of the layout loop (a diagnostic of which objects the controller does well on)."""
 
-import importlib.util
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -9,6 +7,7 @@ import numpy as np
 import pytest
 
 from inferact.layout.dual import _host, object_means
+from script_module import load_script
 
 
 def test_object_means_counts_and_averages_per_motion_and_object():
@@ -28,10 +27,7 @@ def test_host_writes_per_object_entries_only_for_drawn_objects():
 
 
 def test_layout_progress_ranks_objects_by_draw_weighted_return():
-    path = Path(__file__).resolve().parents[1] / "scripts" / "layout_progress.py"
-    spec = importlib.util.spec_from_file_location("layout_progress", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("layout_progress")
     block = [{"object_windows": {"c": {"a": 6, "b": 2}}, "object_track_return": {"c": {"a": 0.1, "b": 0.9}}},
              {"object_windows": {"c": {"a": 2, "b": 2}}, "object_track_return": {"c": {"a": 0.5, "b": 0.7}}}]
     line = module._best_objects(block, "c", 2, min_draws=4)

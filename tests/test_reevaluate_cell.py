@@ -1,20 +1,17 @@
 """scripts/reevaluate_cell.py: a published cell re-evaluated from its committed run on a fresh checkout."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+from script_module import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 CELL = ROOT / "results" / "table1_cpu" / "armchair" / "summon_physics" / "s0"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("reevaluate_cell", ROOT / "scripts" / "reevaluate_cell.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("reevaluate_cell")
 
 
 @pytest.mark.parametrize("argv, message", [
