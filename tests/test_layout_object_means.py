@@ -1,6 +1,5 @@
 """Per-object window statistics of the layout loop (a diagnostic of which objects the controller does well on)."""
 
-
 import jax
 import jax.numpy as jnp
 import numpy as np
