@@ -191,6 +191,11 @@ def test_prior_distance_uses_support_point_and_front():
     d = float(pp.prior_sq_distance(ids, q, off, jnp.ones((1, 1)), support, 0.3)[0, 0])
     assert d == pytest.approx(0.09 + 0.09, abs=1e-6)
     assert float(pp.prior_sq_distance(ids, q, off, jnp.zeros((1, 1)), support, 0.3)[0, 0]) == pytest.approx(0.09, abs=1e-6)
+    # with lying points, a lying cluster (yaw weight 0) is measured from them, a sitting one from the seat's points
+    lying = np.array([[0.0, 0.0]])
+    assert float(pp.prior_sq_distance(ids, q, off, jnp.zeros((1, 1)), support, 0.3, lying)[0, 0]) == \
+        pytest.approx(0.09 + 0.25, abs=1e-6)
+    assert float(pp.prior_sq_distance(ids, q, off, jnp.ones((1, 1)), support, 0.3, lying)[0, 0]) == pytest.approx(d, abs=1e-6)
 
 
 def test_pelvis_heading_of_an_upright_pelvis():

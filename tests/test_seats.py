@@ -43,6 +43,25 @@ def test_a_deep_table_rests_the_pelvis_behind_its_front_edge_and_a_bed_at_its_mi
             assert rest_point(o, 0.3) == pytest.approx(o.support_center), o.name
 
 
+def test_rest_by_pose_puts_a_sitter_at_a_beds_front_and_a_lier_at_its_middle():
+    """prior.rest_by_pose: a sitting cluster is compared with every object's front rest point, beds included (the
+    daybed, lying along x, is sat on from its long +y side), a lying cluster with every object's support centre."""
+    from inferact.layout.config import resolve_config
+    from inferact.layout.dual import setup
+
+    daybed = next(o for o in builtin_objects() if o.name == "daybed")
+    front = seat_front(daybed)[0]
+    assert rest_point(daybed, 0.3) == pytest.approx(daybed.support_center)
+    assert front - rest_point(daybed, 0.3, beds=True)[1] == pytest.approx(0.15)
+    base = resolve_config(LayoutConfig(motions=("proc:sit:0.45",)), 32)
+    on = dataclasses.replace(base, prior=dataclasses.replace(base.prior, seat_depth=0.3, rest_by_pose=True))
+    st = setup(on)
+    i = [o.name for o in st.objects].index("daybed")
+    assert front - st.prior_points[i, 1] == pytest.approx(0.15)
+    assert np.allclose(st.lying_prior_points, [o.support_center for o in st.objects])
+    assert setup(base).lying_prior_points is None
+
+
 def test_the_layout_loop_compares_the_pelvis_with_the_rest_points():
     from inferact.layout.config import resolve_config
     from inferact.layout.dual import setup

@@ -103,6 +103,13 @@ class PriorConfig:
     """Where on a seat (any object but a bed) the pelvis prior is compared: None, its support centre (the middle
     of the seat surface); a depth in metres, the middle of the seat's front (+y) ``seat_depth`` metres
     (``inferact.scene.seats.rest_point``), so a deep sofa or table is not placed with the pelvis far back on it."""
+    rest_by_pose: bool = False
+    """Which point of an object a cluster's pelvis is compared with follows the cluster's pose: a sitting (upright)
+    cluster, every object's sitter rest point (``seat_depth``'s, beds included: a bed is sat on from its edge); a
+    lying one, the support centre of every object. False: beds' support centre and the other objects' rest point,
+    whatever the pose. On the armchair Ours cell of code 2611d21 the generator put ``daybed`` (a bed) where the clip's
+    seated pelvis rests 0.36 m behind its front edge (0.13 m on SUMMON's chair; ``scripts/seat_overhang.py``), and no
+    evaluation succeeded (paper/protocol.md row 19)."""
     distance_threshold: float = 0.6
     """Agglomerative clustering (average linkage) merges clusters closer than this (metres)."""
     min_cluster_fraction: float = 0.1

@@ -120,8 +120,16 @@ class LayoutSetup:
 
     @property
     def prior_points(self) -> np.ndarray:
-        """(N, 2) object-frame point of each object that the pose prior puts under the pelvis."""
-        return rest_points(self.objects, self.config.prior.seat_depth)
+        """(N, 2) object-frame point of each object that the pose prior puts under the pelvis (of a sitting cluster,
+        with ``prior.rest_by_pose``)."""
+        prior = self.config.prior
+        return rest_points(self.objects, prior.seat_depth, beds=prior.rest_by_pose)
+
+    @property
+    def lying_prior_points(self) -> np.ndarray | None:
+        """(N, 2) the points a lying cluster's pelvis is compared with (support centres) with ``prior.rest_by_pose``;
+        None: the same as :attr:`prior_points`."""
+        return rest_points(self.objects, None) if self.config.prior.rest_by_pose else None
 
     def env(self, env_config=None, layouts: list[Layout] | None = None):
         from inferact.sim.backends import make_tracking_env
@@ -258,6 +266,7 @@ class DualLoop:
         self.fv_opt, self._fv_train = fv.make_frame_value_trainer(cfg.frame_value.learning_rate, cfg.frame_value.steps)
         centre, half = jnp.asarray(st.frame.centre), jnp.asarray(st.frame.half_extent)
         support = jnp.asarray(st.prior_points)
+        lying = None if st.lying_prior_points is None else jnp.asarray(st.lying_prior_points)
         durations = env.library.duration
         env_motion = jnp.arange(B, dtype=jnp.int32) % M
         rsi = cfg.env.reference_state_init
@@ -307,7 +316,8 @@ class DualLoop:
             if variant.prior_distance == "paper_eq5":
                 d2 = pp.paper_eq5_sq_distance(q, centres_w)
             else:
-                d2 = pp.prior_sq_distance(S.window_ids, q, centres_w, S.prior_yaw_weight[S.window_motion], support, cfg.prior.yaw_scale)
+                d2 = pp.prior_sq_distance(S.window_ids, q, centres_w, S.prior_yaw_weight[S.window_motion], support,
+                                          cfg.prior.yaw_scale, lying)
             has_prior = (jnp.arange(L)[None, :] < S.prior_count[S.window_motion][:, None]).astype(jnp.float32) * S.window_mask
             penalty = jnp.sum(d2 * has_prior, axis=-1) if variant.use_pose_prior else jnp.zeros((B,))
             ret = r_track - cfg.prior.alpha * penalty

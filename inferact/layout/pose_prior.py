@@ -121,9 +121,13 @@ def support_points(ids, placements, prior_points):
     return jnp.stack([x, y], axis=-1)
 
 
-def prior_sq_distance(ids, placements, centres, yaw_weight, prior_points, yaw_scale: float):
-    """(B, L) ||q - q_bar||^2 as defined in the module docstring (centres (B, L, 3), yaw_weight (B, L))."""
-    d_xy = jnp.sum(jnp.square(support_points(ids, placements, prior_points) - centres[..., :2]), axis=-1)
+def prior_sq_distance(ids, placements, centres, yaw_weight, prior_points, yaw_scale: float, lying_points=None):
+    """(B, L) ||q - q_bar||^2 as defined in the module docstring (centres (B, L, 3), yaw_weight (B, L)).
+    ``lying_points`` (N, 2): the prior points a lying cluster (yaw weight 0) is compared with instead."""
+    s = support_points(ids, placements, prior_points)
+    if lying_points is not None:
+        s = jnp.where((yaw_weight > 0.5)[..., None], s, support_points(ids, placements, lying_points))
+    d_xy = jnp.sum(jnp.square(s - centres[..., :2]), axis=-1)
     front = placements[..., 2] + jnp.pi / 2
     d_yaw = (front - centres[..., 2] + jnp.pi) % (2 * jnp.pi) - jnp.pi
     return d_xy + yaw_weight * jnp.square(yaw_scale * d_yaw)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 LEGACY_DEFAULT_KEYS = {("generator", "normalize_advantages"): True, ("prior", "seat_depth"): None,
                        ("env", "max_penetration"): None, ("env", "penetration_grace_steps"): 2,
-                       ("window_starts",): "uniform"}
+                       ("window_starts",): "uniform", ("prior", "rest_by_pose"): False}
 """(dotted path as a tuple) -> the value every run had before the field was added."""
 
 

@@ -37,12 +37,12 @@ def seat_front(spec: ObjectSpec) -> tuple[float, float] | None:
     return float(box.center[1] + box.half_size[1]), float(box.center[2] - box.half_size[2])
 
 
-def rest_point(spec: ObjectSpec, seat_depth: float | None) -> tuple[float, float]:
+def rest_point(spec: ObjectSpec, seat_depth: float | None, beds: bool = False) -> tuple[float, float]:
     """Object-frame (x, y) where a sitter's pelvis rests: on a seat deeper than ``seat_depth`` (any object but a
-    bed), the middle of its front ``seat_depth`` metres; otherwise (or with ``seat_depth`` None)
-    ``spec.support_center``."""
+    bed, or a bed too with ``beds``: sat on from its edge), the middle of its front ``seat_depth`` metres; otherwise
+    (or with ``seat_depth`` None) ``spec.support_center``."""
     cx, cy = spec.support_center
-    if seat_depth is None or spec.category in LAIN_ON:
+    if seat_depth is None or (spec.category in LAIN_ON and not beds):
         return float(cx), float(cy)
     front = seat_front(spec)
     if front is None:
@@ -50,6 +50,6 @@ def rest_point(spec: ObjectSpec, seat_depth: float | None) -> tuple[float, float
     return float(cx), float(max(cy, front[0] - seat_depth / 2))
 
 
-def rest_points(objects, seat_depth: float | None) -> np.ndarray:
+def rest_points(objects, seat_depth: float | None, beds: bool = False) -> np.ndarray:
     """(N, 2) :func:`rest_point` of each object."""
-    return np.asarray([rest_point(o, seat_depth) for o in objects], np.float32).reshape(-1, 2)
+    return np.asarray([rest_point(o, seat_depth, beds) for o in objects], np.float32).reshape(-1, 2)
