@@ -27,11 +27,6 @@ sys.path.insert(0, str(REPO))
 from inferact.errors import InferactError  # noqa: E402
 
 
-def _config_file(run_dir: Path, kind: str) -> Path:
-    # SUMMON in physics keeps its controller's configuration in tracker/ (the folder's own config.json names the layout)
-    return run_dir / "tracker" / "config.json" if kind == "summon_physics" else run_dir / "config.json"
-
-
 def branch_config(config: dict, overrides: list[str]) -> dict:
     """``config`` (a run's ``config.json``) with ``overrides`` applied, in the form its trainer writes (the trainer's
     command, given the same overrides, validates them before anything compiles and compares the result with this)."""
@@ -70,7 +65,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def prepare_branch(args: argparse.Namespace) -> tuple[Path, list[str]]:
     """The branch folder (made on the first call: the cell restored, copied, its config changed) and the command
     that trains it."""
-    from inferact.harness.publish import RECORD, matching_record, restore_cell
+    from inferact.harness.publish import RECORD, matching_record, restore_cell, run_config_path
     from inferact.harness.suites import expand_suite, folder_motions
 
     root, published = Path(args.root).resolve(), Path(args.publish).resolve()
@@ -91,14 +86,14 @@ def prepare_branch(args: argparse.Namespace) -> tuple[Path, list[str]]:
         record = json.loads((source / RECORD).read_text())
         if record.get("trainable") is not True:
             raise SystemExit(f"{cell.name}: published with an evaluation-only checkpoint; it cannot be continued")
-        config = _config_file(cell.run_dir, cell.method.kind)
+        config = run_config_path(cell)  # SUMMON in physics: its controller's, in tracker/
         if cell.method.kind == "summon_physics":  # its command reads the kinematic SUMMON cell's layout
             restore_cell(by_name[("summon", args.motion, 0)], root, published)
         restore_cell(cell, root, published, to_continue=True)
         changed = branch_config(json.loads(config.read_text()), args.set)  # a bad --set fails before the copy
         shutil.rmtree(branch, ignore_errors=True)
         shutil.copytree(cell.run_dir, branch)
-        _config_file(branch, cell.method.kind).write_text(json.dumps(changed, indent=2) + "\n")
+        run_config_path(cell, branch).write_text(json.dumps(changed, indent=2) + "\n")
         (branch / "branch.json").write_text(json.dumps(
             {"from": cell.name, "record": str(source.relative_to(REPO)) if source.is_relative_to(REPO) else str(source),
              "from_env_steps": record.get("env_steps"), "from_commits": record.get("commits"), "set": args.set,

@@ -266,7 +266,8 @@ class DualLoop:
         self.fv_opt, self._fv_train = fv.make_frame_value_trainer(cfg.frame_value.learning_rate, cfg.frame_value.steps)
         centre, half = jnp.asarray(st.frame.centre), jnp.asarray(st.frame.half_extent)
         support = jnp.asarray(st.prior_points)
-        lying = None if st.lying_prior_points is None else jnp.asarray(st.lying_prior_points)
+        lying = st.lying_prior_points
+        lying = None if lying is None else jnp.asarray(lying)
         durations = env.library.duration
         env_motion = jnp.arange(B, dtype=jnp.int32) % M
         rsi = cfg.env.reference_state_init

@@ -29,7 +29,8 @@ from inferact.runs.run_kind import with_kind, without_kind
 
 def identity(config_dict: dict) -> dict:
     """The part of a config that defines a run (a wall-time budget, the recorded run kind and fields added since, at
-    the value runs had before them, do not), with the physics in the one form both old and new ``config.json`` files map to (:func:`inferact.sim.config.flat_physics`)."""
+    the value runs had before them, do not), with the physics in the one form both old and new ``config.json``
+    files map to (:func:`inferact.sim.config.flat_physics`)."""
     from inferact.runs.legacy_keys import drop_legacy_defaults
     from inferact.sim.config import flat_physics
 
