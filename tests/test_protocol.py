@@ -114,6 +114,15 @@ def test_cpu_preset_rests_the_pelvis_prior_behind_a_seats_front_edge():
         assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).prior.seat_depth is None
 
 
+def test_cpu_preset_compares_the_pelvis_by_pose_not_by_object_class():
+    """Row 19: at the cpu preset every layout variant compares a sitting cluster with the rest points of all
+    objects, beds included (prior.rest_by_pose); smoke and paper keep the class rule (and support centres)."""
+    for v in VARIANTS:
+        assert resolve_config(LayoutConfig(motions=("proc:sit:0.45",), variant=v, preset="cpu"), 32).prior.rest_by_pose, v
+    for preset in ("smoke", "paper"):
+        assert not resolve_config(LayoutConfig(motions=("proc:sit:0.45",), preset=preset), 32).prior.rest_by_pose
+
+
 def test_cpu_preset_gives_every_object_its_own_placement_std_and_anneals_the_entropy_bonus():
     """Row 21: every layout variant of the cpu preset learns one placement log-std per object and starts the entropy
     bonus at 0.2, down to 0.05 over 5M env steps; smoke and paper keep one shared std and a fixed bonus."""

@@ -238,6 +238,12 @@ was risen from (success from 5.7M, 1.00 from 15M). The point moves 0.15 m forwar
 sofa, 0.05 m on a kitchen chair (paper/protocol.md row 19). Measured on the armchair Ours cell (code 4776614): the
 coffee table was placed 0.19 m further back as intended, tracking 0.463 / success 0 at 8.44M env steps (0.505 / 0
 before): the depth alone did not bring the stand-up."""
+CPU_REST_BY_POSE = True
+"""prior.rest_by_pose at the cpu preset: a sitting cluster is compared with every object's front rest point, beds
+included, and a lying cluster with every object's support centre, so the point follows the pose and not the
+object's class. With beds at their support centre, the armchair Ours cell of code 2611d21 chose ``daybed`` with the
+clip's seated pelvis 0.36 m behind its front edge (SUMMON's chair: 0.13 m); all 16 perturbed rollouts ended where
+the reference rises, and no evaluation succeeded in 48.5M env steps (paper/protocol.md row 19)."""
 CPU_ENTROPY_ANNEAL = (0.2, 5_000_000)
 """(generator.entropy_coef_start, generator.entropy_anneal_steps) at the cpu preset: the entropy bonus starts at
 0.2 (where the categorical stays near uniform, row 17) and falls linearly to CPU_ENTROPY_COEF over the first 5M env
@@ -268,7 +274,7 @@ PRESET_LOOP = {
             "generator": {"baseline_bins": CPU_BASELINE_BINS, "entropy_coef": CPU_ENTROPY_COEF,
                           "entropy_coef_start": CPU_ENTROPY_ANNEAL[0], "entropy_anneal_steps": CPU_ENTROPY_ANNEAL[1],
                           "per_object_std": CPU_PER_OBJECT_STD},
-            "prior": {"seat_depth": CPU_SEAT_DEPTH}},
+            "prior": {"seat_depth": CPU_SEAT_DEPTH, "rest_by_pose": CPU_REST_BY_POSE}},
     "paper": {},
 }
 
