@@ -134,6 +134,13 @@ def test_extras_are_saved_in_the_same_folder_and_loaded_by_name(tmp_path):
     for key in extra:
         assert np.array_equal(np.asarray(loaded[key]), np.asarray(extra[key])), key
     assert int(ckpt.load_checkpoint(path, ts).step) == 2  # the train state loads as before
+    # a leaf added to the extra's state after the checkpoint was written: refused unless named as new
+    grown = {**template, "prior_height": np.full((2,), 7.0, np.float32)}
+    with pytest.raises(InferactError, match="no value for \\['prior_height'\\]"):
+        ckpt.load_checkpoint(path, grown, extra="layout")
+    loaded = ckpt.load_checkpoint(path, grown, extra="layout", new_leaves=("['prior_height']",))
+    assert np.array_equal(np.asarray(loaded["prior_height"]), [7.0, 7.0])
+    assert np.array_equal(np.asarray(loaded["window"]), extra["window"])
     with pytest.raises(InferactError, match="holds no generator state"):
         ckpt.load_checkpoint(path, template, extra="generator")
     with pytest.raises(InferactError, match="config changed"):

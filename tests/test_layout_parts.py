@@ -198,6 +198,41 @@ def test_prior_distance_uses_support_point_and_front():
     assert float(pp.prior_sq_distance(ids, q, off, jnp.ones((1, 1)), support, 0.3, lying)[0, 0]) == pytest.approx(d, abs=1e-6)
 
 
+def test_prior_distance_adds_the_support_height_miss_only_when_scaled():
+    """prior.height_scale: an object whose support is 6 cm below what the cluster's frames need is 3 x 0.06 m
+    farther (squared) at height_scale 3; at 0 (the paper's prior) heights do not count."""
+    support, ids = np.array([[0.0, 0.5]]), jnp.array([[0]])
+    q, exact = jnp.array([[[1.0, 1.0, 0.0]]]), jnp.array([[[1.0, 1.5, math.pi / 2]]])
+    heights, needed = np.array([0.42]), jnp.array([[0.48]])
+    args = (ids, q, exact, jnp.ones((1, 1)), support, 0.3, None, heights, needed)
+    assert float(pp.prior_sq_distance(*args, height_scale=3.0)[0, 0]) == pytest.approx((3 * 0.06) ** 2, abs=1e-6)
+    assert float(pp.prior_sq_distance(*args, height_scale=0.0)[0, 0]) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("spec, height", [("proc:sit:0.3", 0.3), ("proc:sit:0.45", 0.45), ("proc:lie:0.5", 0.5)])
+def test_support_heights_of_procedural_motions_are_their_supports(spec, height):
+    """The lowest point of pelvis and thighs near the pelvis is the support a contact frame needs; the clusters
+    carry its median, and the layout loop's priors the cluster's."""
+    from inferact.motion.spec import load_motion_spec
+
+    m = load_motion_spec(spec)
+    h = pp.support_heights(m.qpos, m.body_pos)
+    contact = np.asarray(m.contact_gt, bool)
+    assert np.median(h[contact]) == pytest.approx(height, abs=0.006)
+    poses, upright = pp.pelvis_poses(m.qpos, m.body_pos)
+    pri = pp.cluster_contact_poses(poses, upright, contact, PriorConfig(), h)
+    assert pri.heights[0] == pytest.approx(height, abs=0.006) and "heights" in pri.to_dict()
+    assert pp.prior_heights([pri, pp.empty_priors()], 1)[:, 0] == pytest.approx([pri.heights[0], 0.0])
+    assert pp.cluster_contact_poses(poses, upright, contact, PriorConfig()).heights is None
+
+
+def test_an_out_of_range_height_scale_is_a_one_line_error():
+    from inferact.layout.config import LayoutConfig
+
+    with pytest.raises(InferactError, match="prior.height_scale"):
+        LayoutConfig(prior=PriorConfig(height_scale=-1.0)).validate()
+
+
 def test_pelvis_heading_of_an_upright_pelvis():
     yaw = 0.7
     qpos = np.zeros((1, 35))

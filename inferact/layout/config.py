@@ -110,6 +110,13 @@ class PriorConfig:
     whatever the pose. On the armchair Ours cell of code 2611d21 the generator put ``daybed`` (a bed) where the clip's
     seated pelvis rests 0.36 m behind its front edge (0.13 m on SUMMON's chair; ``scripts/seat_overhang.py``), and no
     evaluation succeeded (paper/protocol.md row 19)."""
+    height_scale: float = 0.0
+    """Metres of distance per metre between an object's support height and the height its cluster's frames
+    need (``pose_prior.support_heights``: the body's lowest point within ``pose_prior.SEAT_FOOTPRINT`` of the
+    pelvis), added to the prior's distance. 0: the paper's prior, pose only (x, y, heading). The prior then also
+    tells seats of different heights apart: the chair_mo Ours cell of code f6134c3 sat on ``rock`` (0.42 m) with
+    the pelvis 7 cm below the reference, and every perturbed rollout ended where the rise starts
+    (paper/protocol.md row 22)."""
     distance_threshold: float = 0.6
     """Agglomerative clustering (average linkage) merges clusters closer than this (metres)."""
     min_cluster_fraction: float = 0.1
@@ -195,6 +202,8 @@ class LayoutConfig:
         require(0.0 <= self.frame_value.decay <= 1.0, f"frame_value.decay={self.frame_value.decay} must be in [0, 1]")
         require(self.prior.alpha >= 0, f"prior.alpha={self.prior.alpha} is a penalty weight and must be >= 0")
         require(self.prior.distance_threshold > 0, "prior.distance_threshold must be > 0")
+        require(isinstance(self.prior.height_scale, (int, float)) and 0 <= self.prior.height_scale <= 20,
+                f"prior.height_scale={self.prior.height_scale} must be in [0, 20] (metres per metre of height; 0 = off)")
         require(self.prior.seat_depth is None or 0 < self.prior.seat_depth <= 2.0,
                 f"prior.seat_depth={self.prior.seat_depth} must be None (support centres) or a depth in (0, 2] metres")
         require(self.curve_points >= 0 and self.curve_interval >= 0,

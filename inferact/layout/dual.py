@@ -72,6 +72,8 @@ class LayoutState:
     prior_centres: jax.Array
     """(M, L, 3) pose priors (x, y, heading) per motion and slot."""
     prior_yaw_weight: jax.Array
+    prior_height: jax.Array
+    """(M, L) the support height each prior's frames need (``pose_prior.support_heights``; 0 where none)."""
     prior_count: jax.Array
     """(M,) int32 priors per motion (0: none yet)."""
     active_slots: jax.Array
@@ -109,6 +111,8 @@ class LayoutSetup:
     poses: list[np.ndarray]
     upright: list[np.ndarray]
     kinematic_labels: list[np.ndarray]
+    heights: list[np.ndarray] = dataclasses.field(default_factory=list)
+    """Per motion, (T,) the support height each frame needs (``pose_prior.support_heights``)."""
 
     @property
     def names(self) -> list[str]:
@@ -169,8 +173,9 @@ def setup_motions(config: LayoutConfig, motions: list[Motion]) -> LayoutSetup:
     starts = np.concatenate([[0], np.cumsum([m.num_frames for m in motions])[:-1]]).astype(np.int32)
     poses, upright = zip(*[pp.pelvis_poses(m.qpos, m.body_pos) for m in motions])
     labels = [np.asarray(estimate_contacts(m).frames, bool) for m in motions]
+    heights = [pp.support_heights(m.qpos, m.body_pos) for m in motions]
     return LayoutSetup(config, get_variant(config.variant), list(motions), objects, frame, features, starts,
-                       list(poses), list(upright), labels)
+                       list(poses), list(upright), labels, heights)
 
 
 # ---- the pieces the hooks call ------------------------------------------------------------------
@@ -194,7 +199,9 @@ def make_extras_fn(config: LayoutConfig, row_starts: np.ndarray):
 
 
 def priors_for(st: LayoutSetup, labels: list[np.ndarray]) -> list[pp.PosePriors]:
-    return [pp.cluster_contact_poses(st.poses[m], st.upright[m], labels[m], st.config.prior) for m in range(len(st.motions))]
+    heights = st.heights or [None] * len(st.motions)
+    return [pp.cluster_contact_poses(st.poses[m], st.upright[m], labels[m], st.config.prior, heights[m])
+            for m in range(len(st.motions))]
 
 
 def active_slot_counts(counts: np.ndarray, num_slots: int) -> np.ndarray:
@@ -209,7 +216,8 @@ def apply_priors(S: LayoutState, st: LayoutSetup, priors: list[pp.PosePriors]) -
     centres, weights, counts = pp.prior_arrays(priors, L)
     active = active_slot_counts(counts, L)
     return S.replace(prior_centres=jnp.asarray(centres), prior_yaw_weight=jnp.asarray(weights),
-                     prior_count=jnp.asarray(counts), active_slots=jnp.asarray(active, jnp.int32))
+                     prior_height=jnp.asarray(pp.prior_heights(priors, L)), prior_count=jnp.asarray(counts),
+                     active_slots=jnp.asarray(active, jnp.int32))
 
 
 def frame_value_curves(S: LayoutState, st: LayoutSetup) -> tuple[np.ndarray, np.ndarray]:
@@ -268,6 +276,7 @@ class DualLoop:
         support = jnp.asarray(st.prior_points)
         lying = st.lying_prior_points
         lying = None if lying is None else jnp.asarray(lying)
+        object_heights = jnp.asarray([o.support_height for o in st.objects], jnp.float32)
         durations = env.library.duration
         env_motion = jnp.arange(B, dtype=jnp.int32) % M
         rsi = cfg.env.reference_state_init
@@ -318,7 +327,8 @@ class DualLoop:
                 d2 = pp.paper_eq5_sq_distance(q, centres_w)
             else:
                 d2 = pp.prior_sq_distance(S.window_ids, q, centres_w, S.prior_yaw_weight[S.window_motion], support,
-                                          cfg.prior.yaw_scale, lying)
+                                          cfg.prior.yaw_scale, lying, object_heights, S.prior_height[S.window_motion],
+                                          cfg.prior.height_scale)
             has_prior = (jnp.arange(L)[None, :] < S.prior_count[S.window_motion][:, None]).astype(jnp.float32) * S.window_mask
             penalty = jnp.sum(d2 * has_prior, axis=-1) if variant.use_pose_prior else jnp.zeros((B,))
             ret = r_track - cfg.prior.alpha * penalty
@@ -369,7 +379,7 @@ class DualLoop:
         S = LayoutState(
             step=jnp.zeros((), jnp.int32), gen_params=gen_params, gen_opt=self.gen_opt.init(gen_params),
             fv_params=fv_params, fv_opt=self.fv_opt.init(fv_params), targets=fv.empty_targets(len(st.features)),
-            baseline=z(M, K), baseline_set=z(M, K), prior_centres=z(M, L, 3), prior_yaw_weight=z(M, L),
+            baseline=z(M, K), baseline_set=z(M, K), prior_centres=z(M, L, 3), prior_yaw_weight=z(M, L), prior_height=z(M, L),
             prior_count=jnp.zeros((M,), jnp.int32), active_slots=jnp.asarray(active_slot_counts(np.zeros(M), L)),
             window_motion=jnp.zeros((B,), jnp.int32), window_ids=jnp.full((B, L), -1, jnp.int32), window_u=z(B, L, 3),
             window_logp=z(B, L), window_mask=z(B, L), window_bin=jnp.zeros((B,), jnp.int32), acc=cg.empty_accumulator(B), reward_sum=z(B),
@@ -395,6 +405,9 @@ class DualLoop:
 # ---- the run -------------------------------------------------------------------------------------
 
 CHECKPOINT_EXTRA = "layout"
+NEW_STATE_LEAVES = (".prior_height",)
+"""LayoutState leaves added after checkpoints were written: recomputed with the priors (every
+``frame_value_interval``), so a checkpoint without them resumes with the template's zeros until then."""
 """Name of the :class:`LayoutState` inside a controller checkpoint folder."""
 
 
@@ -467,7 +480,7 @@ def train_layout(st: LayoutSetup, run_dir: Path, resume: bool = False, progress:
     every = curve_interval(cfg)
     latest = ckpt.latest_checkpoint(run_dir / "checkpoints") if resume else None
     if latest is not None:  # the checkpoint train() continues from: the same window, mid-episode envs included
-        S = ckpt.load_checkpoint(latest, S, extra=CHECKPOINT_EXTRA)
+        S = ckpt.load_checkpoint(latest, S, extra=CHECKPOINT_EXTRA, new_leaves=NEW_STATE_LEAVES)
     # ppo.checkpoint_env_state=false: train() resumes on freshly reset envs that hold none of the window's layouts;
     # the first resumed iteration's rollout is left out of the window and its envs get the window's layouts back
     box = {"S": S, "restore": latest is not None and not ckpt.env_state_saved(latest) and bool(int(S.started))}

@@ -284,8 +284,11 @@ def _new_metric(key: str) -> bool:
     return key.startswith(f"{_ENV_PREFIX}.metrics[") and any(f"['{m}']" in key for m in NEW_METRICS)
 
 
-def load_checkpoint(path: str | Path, template: Any, extra: str | None = None, training: bool = False) -> Any:
+def load_checkpoint(path: str | Path, template: Any, extra: str | None = None, training: bool = False,
+                    new_leaves: tuple[str, ...] = ()) -> Any:
     """A train state shaped like ``template`` with the leaves stored at ``path`` (``extra``: that named extra instead).
+    ``new_leaves``: keys of leaves added to the state after checkpoints were written; one the checkpoint lacks
+    keeps the template's value.
 
     Raises :class:`InferactError` if the stored structure, shapes or dtypes differ
     (e.g. the network or num_envs changed since the checkpoint was written), or if the
@@ -298,7 +301,7 @@ def load_checkpoint(path: str | Path, template: Any, extra: str | None = None, t
         check_trainable(path)
     meta, stored = _open_checkpoint(path, extra)
     try:
-        return _fill_template(path, meta, stored, template)
+        return _fill_template(path, meta, stored, template, new_leaves)
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:  # a member cut short or missing
         if isinstance(exc, InferactError):
             raise
@@ -306,7 +309,7 @@ def load_checkpoint(path: str | Path, template: Any, extra: str | None = None, t
                             "resume from another one") from None
 
 
-def _fill_template(path: Path, meta: dict, stored, template: Any) -> Any:
+def _fill_template(path: Path, meta: dict, stored, template: Any, new_leaves: tuple[str, ...] = ()) -> Any:
     entries = {e["key"]: e for e in meta["leaves"]}
     named, treedef = _flatten(template)
     leaves = []
@@ -318,7 +321,7 @@ def _fill_template(path: Path, meta: dict, stored, template: Any) -> Any:
                 value = converted[key]
             elif entry is None:
                 if (key.startswith(_ENV_PREFIX) and not meta["env_state_saved"]) or _slim_dropped(meta, key) \
-                        or _new_metric(key):
+                        or _new_metric(key) or key in new_leaves:
                     leaves.append(leaf)
                     continue
                 raise InferactError(f"checkpoint {path} has no value for {key}; it was written by a different "

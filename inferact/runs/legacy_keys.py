@@ -10,7 +10,8 @@ from __future__ import annotations
 
 LEGACY_DEFAULT_KEYS = {("generator", "normalize_advantages"): True, ("prior", "seat_depth"): None,
                        ("env", "max_penetration"): None, ("env", "penetration_grace_steps"): 2,
-                       ("window_starts",): "uniform", ("prior", "rest_by_pose"): False}
+                       ("window_starts",): "uniform", ("prior", "rest_by_pose"): False,
+                       ("prior", "height_scale"): 0.0}
 """(dotted path as a tuple) -> the value every run had before the field was added."""
 
 
