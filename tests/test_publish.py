@@ -14,6 +14,7 @@ from inferact.rl import checkpoint as ckpt
 from inferact.rl.config import smoke_config
 from inferact.rl.networks import make_ppo_networks
 from inferact.rl.ppo import init_train_state, train
+from inferact.runs.legacy_keys import LEGACY_DEFAULT_KEYS
 from toy_env import PointMassEnv
 
 ENV = PointMassEnv(mode="moving", num_slots=1, episode_length=20)
@@ -645,3 +646,27 @@ def test_a_run_folder_from_before_a_field_resumes_only_while_the_field_holds_its
     assert identity(same) == identity(old) and config_digest(same) == config_digest(old)
     assert identity(other) != identity(old) and config_digest(other) != config_digest(old)
     assert "window_starts" in same  # the caller's dict is left as it was
+
+
+@pytest.mark.parametrize("keys", sorted(LEGACY_DEFAULT_KEYS))
+def test_every_later_field_is_the_same_run_only_at_its_legacy_value(keys):
+    """Each field of LEGACY_DEFAULT_KEYS: a config without it digests (and resumes) as the config with its legacy
+    value, and not as one with another value (e.g. prior.height_scale 0 against 3)."""
+    from inferact.harness.publish import config_digest
+    from inferact.track.train_command import identity
+
+    def with_value(value):
+        d = {"motions": ["armchair"], "ppo": {}, "generator": {}, "prior": {}, "env": {}}
+        node = d
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+        if value is not _ABSENT:
+            node[keys[-1]] = value
+        return d
+
+    old, same, other = with_value(_ABSENT), with_value(LEGACY_DEFAULT_KEYS[keys]), with_value("another value")
+    assert identity(same) == identity(old) and config_digest(same) == config_digest(old)
+    assert config_digest(other) != config_digest(old)
+
+
+_ABSENT = object()
