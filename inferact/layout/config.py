@@ -112,8 +112,8 @@ class PriorConfig:
     evaluation succeeded (paper/protocol.md row 19)."""
     height_scale: float = 0.0
     """Metres of distance per metre between an object's support height and the height its cluster's frames
-    need (``pose_prior.support_heights``: the body's lowest point within ``pose_prior.SEAT_FOOTPRINT`` of the
-    pelvis), added to the prior's distance. 0: the paper's prior, pose only (x, y, heading). The prior then also
+    need (``pose_prior.support_heights``: the lowest point of pelvis and thighs within ``pose_prior.SEAT_FOOTPRINT``
+    of the pelvis), added to the prior's distance. 0: the paper's prior, pose only (x, y, heading). The prior then also
     tells seats of different heights apart: the chair_mo Ours cell of code f6134c3 sat on ``rock`` (0.42 m) with
     the pelvis 7 cm below the reference, and every perturbed rollout ended where the rise starts
     (paper/protocol.md row 22)."""

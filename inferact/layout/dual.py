@@ -405,10 +405,10 @@ class DualLoop:
 # ---- the run -------------------------------------------------------------------------------------
 
 CHECKPOINT_EXTRA = "layout"
+"""Name of the :class:`LayoutState` inside a controller checkpoint folder."""
 NEW_STATE_LEAVES = (".prior_height",)
 """LayoutState leaves added after checkpoints were written: recomputed with the priors (every
 ``frame_value_interval``), so a checkpoint without them resumes with the template's zeros until then."""
-"""Name of the :class:`LayoutState` inside a controller checkpoint folder."""
 
 
 def check_resumable(run_dir: Path) -> None:

@@ -31,11 +31,12 @@ UPRIGHT_MIN_HORIZONTAL = 0.5
 """|horizontal part| of the pelvis +x axis above which the heading counts (cos 60 deg from vertical)."""
 SEAT_FOOTPRINT = 0.12
 """Horizontal radius (metres) around the pelvis inside which the lowest point of the pelvis and thighs is what a
-support carries. On the procedural sits it is the seat within 0.6 cm from 0.3 to 0.45 m (0.534 at 0.55 m, where the
-thighs slope down over a perch's front edge). On the real clips it is 0.462 m (armchair) and 0.478 m (chair_mo),
-where the simulated pelvis rested 1.4 cm below the reference on a 0.42 m armchair and 1.2 cm below on a 0.48 m
-kitchen chair, 7 cm below on the 0.42 m rock (whose 0.36 m deep top leaves the thighs unsupported); the pelvis
-sphere alone (the implied support's rule) gives 0.487 and 0.527 m."""
+support carries: the thighs (radius 0.055 m) hang 3.5 cm below the pelvis sphere, so on a seat they carry the
+pelvis. On the procedural sits it is the seat within 0.5 cm from 0.3 to 0.45 m (0.534 at 0.55 m, where the thighs
+slope down over a perch's front edge). On the real clips it is 0.462 m (armchair) and 0.478 m (chair_mo); their
+simulated pelvis rested 1.4 cm below the reference on a 0.42 m armchair (armchair), 1.2 cm below on a 0.48 m
+kitchen chair and 7 cm below on the 0.42 m rock (chair_mo). The pelvis sphere alone (the implied support's rule)
+gives 0.487 and 0.527 m."""
 SEATED_GEOMS = ("pelvis", "right_thigh", "left_thigh")
 """The humanoid geoms a seat or bed carries (a perched sitter's feet, tucked under the pelvis, do not count)."""
 
