@@ -27,7 +27,6 @@ before that (the state was in ``layout_checkpoints/``) are refused with a one-li
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from dataclasses import dataclass
@@ -111,7 +110,7 @@ class LayoutSetup:
     poses: list[np.ndarray]
     upright: list[np.ndarray]
     kinematic_labels: list[np.ndarray]
-    heights: list[np.ndarray] = dataclasses.field(default_factory=list)
+    heights: list[np.ndarray]
     """Per motion, (T,) the support height each frame needs (``pose_prior.support_heights``)."""
 
     @property
@@ -199,8 +198,7 @@ def make_extras_fn(config: LayoutConfig, row_starts: np.ndarray):
 
 
 def priors_for(st: LayoutSetup, labels: list[np.ndarray]) -> list[pp.PosePriors]:
-    heights = st.heights or [None] * len(st.motions)
-    return [pp.cluster_contact_poses(st.poses[m], st.upright[m], labels[m], st.config.prior, heights[m])
+    return [pp.cluster_contact_poses(st.poses[m], st.upright[m], labels[m], st.config.prior, st.heights[m])
             for m in range(len(st.motions))]
 
 
