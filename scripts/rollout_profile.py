@@ -8,6 +8,9 @@ Prints, for the last checkpoint of a run folder (tracker, layout run on its most
   each reward term, and the largest hinge error with its DoF index;
 * with ``--perturbed N``: the first N of the evaluation's perturbed rollouts (``track eval``'s seeds
   and noise), each with the step at which it ended early, if it did, and its largest error;
+* with ``--bodies FROM``: from step FROM of that rollout on, every EVERY-th step, the simulated and reference
+  pelvis position (x, y, z) and the three key bodies (the success bound's hands, feet, head, pelvis) furthest from
+  the reference: which body, and in which direction, ends a rollout at the 0.3 m bound;
 * with ``--starts SECONDS...``: rollouts started at those clip times without start noise (as a
   reference-state start in training), each with the clip frame it reached: whether the controller
   can go on from a phase when started inside it, or only never learned to reach it.
@@ -15,6 +18,7 @@ Prints, for the last checkpoint of a run folder (tracker, layout run on its most
     python scripts/rollout_profile.py runs/cpu/sit_h0.45_term03 --every 10
     python scripts/rollout_profile.py runs/cpu/lie_down --steps 8 --every 1 --perturbed 16
     python scripts/rollout_profile.py runs/cpu/lie_down --steps 0 --starts 14 15 16 17
+    python scripts/rollout_profile.py runs/cpu/chair_mo --steps 0 --bodies 470 --every 4
 """
 
 from __future__ import annotations
@@ -45,6 +49,27 @@ def profile(run: Path, steps: int | None, every: int) -> None:
             print(f"  {key:<14}", t.terms[key][:n][rows])
         print("  hinge err max ", hinge[:n].max(1)[rows])
         print("  hinge err dof ", hinge[:n].argmax(1)[rows])
+
+
+def key_bodies(run: Path, first: int, every: int) -> None:
+    from inferact.character import skeleton as sk
+    from inferact.character.kinematics import forward_kinematics
+    from inferact.viz.trajectory import run_trajectories
+
+    ids = [int(i) for i in sk.METRIC_BODY_IDS]
+    for t in run_trajectories(run):
+        n = len(t.terms["reward"])
+        sim, _ = forward_kinematics(t.qpos[:n])
+        ref, _ = forward_kinematics(t.ref_qpos[:n])
+        error = np.linalg.norm(sim[:, ids] - ref[:, ids], axis=-1)
+        print(f"{t.motion}: key bodies from step {first} ({n} steps alive); pelvis (x, y, z) in metres")
+        if first >= n:
+            print(f"  the rollout ended before step {first}")
+            continue
+        for s in [*range(first, n, every), *([n - 1] if (n - 1 - first) % every else [])]:
+            worst = np.argsort(-error[s])[:3]
+            print(f"  step {s:4d}  pelvis sim {np.round(sim[s, 0], 2)}  ref {np.round(ref[s, 0], 2)}  "
+                  + "  ".join(f"{sk.BODY_NAMES[ids[int(i)]]} {error[s, int(i)]:.2f}" for i in worst))
 
 
 def _controller_env(run: Path, evaluation: bool):
@@ -127,9 +152,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="also run the first N of the evaluation's perturbed rollouts (at most 16)")
     parser.add_argument("--starts", type=float, nargs="+", default=[], metavar="SECONDS",
                         help="also run unperturbed rollouts from these clip times (seconds)")
+    parser.add_argument("--bodies", type=int, default=None, metavar="FROM",
+                        help="also print the pelvis position and the three furthest key bodies from step FROM on")
     args = parser.parse_args(argv)
     if args.every < 1 or (args.steps is not None and args.steps < 0) or not 0 <= args.perturbed <= 16:
         parser.error("--every must be >= 1, --steps >= 0 (0: no step table), --perturbed within 0..16")
+    if args.bodies is not None and args.bodies < 0:
+        parser.error("--bodies is a step of the rollout, >= 0")
     if any(t < 0 for t in args.starts):
         parser.error("--starts are clip times in seconds, >= 0")
     np.set_printoptions(precision=3, suppress=True, linewidth=200)
@@ -138,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.steps != 0:
             profile(args.run, args.steps, args.every)
+        if args.bodies is not None:
+            key_bodies(args.run, args.bodies, args.every)
         if args.perturbed:
             perturbed(args.run, args.perturbed)
         if args.starts:
