@@ -176,8 +176,9 @@ def test_clustering_recovers_two_separated_clusters():
     np.testing.assert_allclose(pri.centres[0], [0.0, 0.0, 0.3], atol=0.05)
     np.testing.assert_allclose(pri.centres[1], [3.0, 1.0, -2.0], atol=0.05)
     np.testing.assert_array_equal(pri.sizes, [60, 40])
-    centres, weights, counts = pp.prior_arrays([pri, pp.empty_priors()], 1)
+    centres, weights, counts, heights = pp.prior_arrays([pri, pp.empty_priors()], 1)
     assert counts.tolist() == [1, 0] and centres.shape == (2, 1, 3)
+    assert heights.tolist() == [[0.0], [0.0]]  # clustered without support heights
 
 
 def test_prior_distance_uses_support_point_and_front():
@@ -222,7 +223,7 @@ def test_support_heights_of_procedural_motions_are_their_supports(spec, height):
     poses, upright = pp.pelvis_poses(m.qpos, m.body_pos)
     pri = pp.cluster_contact_poses(poses, upright, contact, PriorConfig(), h)
     assert pri.heights[0] == pytest.approx(height, abs=0.006) and "heights" in pri.to_dict()
-    assert pp.prior_heights([pri, pp.empty_priors()], 1)[:, 0] == pytest.approx([pri.heights[0], 0.0])
+    assert pp.prior_arrays([pri, pp.empty_priors()], 1)[3][:, 0] == pytest.approx([pri.heights[0], 0.0])
     assert pp.cluster_contact_poses(poses, upright, contact, PriorConfig()).heights is None
 
 

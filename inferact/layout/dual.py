@@ -211,10 +211,10 @@ def apply_priors(S: LayoutState, st: LayoutSetup, priors: list[pp.PosePriors]) -
     """Store the priors; the number of clusters sets each motion's L (every variant: L is not placement
     guidance, and a variant without the prior term only drops the penalty)."""
     L = st.config.env.num_slots
-    centres, weights, counts = pp.prior_arrays(priors, L)
+    centres, weights, counts, heights = pp.prior_arrays(priors, L)
     active = active_slot_counts(counts, L)
     return S.replace(prior_centres=jnp.asarray(centres), prior_yaw_weight=jnp.asarray(weights),
-                     prior_height=jnp.asarray(pp.prior_heights(priors, L)), prior_count=jnp.asarray(counts),
+                     prior_height=jnp.asarray(heights), prior_count=jnp.asarray(counts),
                      active_slots=jnp.asarray(active, jnp.int32))
 
 

@@ -137,26 +137,20 @@ def cluster_contact_poses(poses: np.ndarray, upright: np.ndarray, labels: np.nda
                       np.asarray(sizes)[order], None if h is None else np.asarray(needed, np.float32)[order])
 
 
-def prior_arrays(priors: list[PosePriors], num_slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per motion, the first ``num_slots`` priors as arrays: centres (M, L, 3), yaw weights (M, L), counts (M,)."""
+def prior_arrays(priors: list[PosePriors], num_slots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per motion, the first ``num_slots`` priors as arrays: centres (M, L, 3), yaw weights (M, L), counts (M,)
+    and support heights (M, L; 0 where none, or where the priors carry no heights)."""
     M = len(priors)
     centres = np.zeros((M, num_slots, 3), np.float32)
     weights = np.zeros((M, num_slots), np.float32)
     counts = np.zeros((M,), np.int32)
+    heights = np.zeros((M, num_slots), np.float32)
     for m, pr in enumerate(priors):
         k = min(pr.count, num_slots)
         centres[m, :k], weights[m, :k], counts[m] = pr.centres[:k], pr.yaw_weight[:k], k
-    return centres, weights, counts
-
-
-def prior_heights(priors: list[PosePriors], num_slots: int) -> np.ndarray:
-    """(M, L) per motion, the support heights of its first ``num_slots`` priors (0 where none, or no heights)."""
-    out = np.zeros((len(priors), num_slots), np.float32)
-    for m, pr in enumerate(priors):
-        k = min(pr.count, num_slots)
         if pr.heights is not None:
-            out[m, :k] = pr.heights[:k]
-    return out
+            heights[m, :k] = pr.heights[:k]
+    return centres, weights, counts, heights
 
 
 def support_points(ids, placements, prior_points):
