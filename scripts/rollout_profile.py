@@ -33,10 +33,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
-def profile(run: Path, steps: int | None, every: int) -> None:
-    from inferact.viz.trajectory import run_trajectories
-
-    for t in run_trajectories(run):
+def profile(trajectories, steps: int | None, every: int) -> None:
+    for t in trajectories:
         n = len(t.terms["reward"]) if steps is None else min(steps, len(t.terms["reward"]))
         rows = slice(0, n, every)
         hinge = np.abs(t.qpos[:, 7:] - t.ref_qpos[:, 7:])
@@ -51,13 +49,12 @@ def profile(run: Path, steps: int | None, every: int) -> None:
         print("  hinge err dof ", hinge[:n].argmax(1)[rows])
 
 
-def key_bodies(run: Path, first: int, every: int) -> None:
+def key_bodies(trajectories, first: int, every: int) -> None:
     from inferact.character import skeleton as sk
     from inferact.character.kinematics import forward_kinematics
-    from inferact.viz.trajectory import run_trajectories
 
     ids = [int(i) for i in sk.METRIC_BODY_IDS]
-    for t in run_trajectories(run):
+    for t in trajectories:
         n = len(t.terms["reward"])
         sim, _ = forward_kinematics(t.qpos[:n])
         ref, _ = forward_kinematics(t.ref_qpos[:n])
@@ -165,10 +162,14 @@ def main(argv: list[str] | None = None) -> int:
     from inferact.errors import InferactError
 
     try:
-        if args.steps != 0:
-            profile(args.run, args.steps, args.every)
-        if args.bodies is not None:
-            key_bodies(args.run, args.bodies, args.every)
+        if args.steps != 0 or args.bodies is not None:
+            from inferact.viz.trajectory import run_trajectories
+
+            trajectories = run_trajectories(args.run)  # one deterministic rollout for the step table and --bodies
+            if args.steps != 0:
+                profile(trajectories, args.steps, args.every)
+            if args.bodies is not None:
+                key_bodies(trajectories, args.bodies, args.every)
         if args.perturbed:
             perturbed(args.run, args.perturbed)
         if args.starts:
